@@ -364,8 +364,7 @@ def interior_node_update(
     alpha, beta, decay, _, _ = _node_terms(
         r_value, heat_capacity, time_step, far_side_temperature, far_side_r_value
     )
-    t_eq = alpha * _f(surface_temperature) + beta
-    return t_eq + (_f(interior_temperature) - t_eq) * decay
+    return _node_advance(interior_temperature, surface_temperature, alpha, beta, decay)
 
 
 def interior_node_flux_coefficients(
@@ -422,9 +421,20 @@ def interior_node_flux_coefficients(
     alpha, beta, _, phi, g = _node_terms(
         r_value, heat_capacity, time_step, far_side_temperature, far_side_r_value
     )
+    return _node_flux(interior_temperature, alpha, beta, phi, g)
+
+
+def _node_flux(interior_temperature, alpha, beta, phi, g):
+    """(g0, g1) from :func:`_node_terms` (split so a time loop can hoist the terms)."""
     g1 = g * (1.0 - alpha * (1.0 - phi))
     g0 = -g * (beta * (1.0 - phi) + phi * _f(interior_temperature))
     return g0, g1
+
+
+def _node_advance(interior_temperature, surface_temperature, alpha, beta, decay):
+    """The exact node update from :func:`_node_terms`."""
+    t_eq = alpha * _f(surface_temperature) + beta
+    return t_eq + (_f(interior_temperature) - t_eq) * decay
 
 
 def semi_infinite_node(

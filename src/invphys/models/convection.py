@@ -943,12 +943,25 @@ def heat_transfer_coefficient_simple(
     check_positive(air_temperature, "air_temperature", "K")
     check_positive(wind_speed, "wind_speed", "m s⁻¹", strict=False)
     check_positive(characteristic_length, "characteristic_length", "m")
-    dT = _f(surface_temperature) - _f(air_temperature)
-    free = 1.7 * (dT**2 + temperature_difference_floor**2) ** (1.0 / 6.0)
-    forced = (
-        6.0 * (_f(wind_speed) ** 2 + wind_speed_floor**2) ** 0.4 / _f(characteristic_length) ** 0.2
-    )
+    free = _simple_free(_f(surface_temperature) - _f(air_temperature), temperature_difference_floor)
+    forced = _simple_forced(wind_speed, characteristic_length, wind_speed_floor)
     return _f(convection_scale) * (free + forced)
+
+
+def _simple_free(temperature_difference, floor):
+    """Free part of eq. 16, 1.7 (ΔT² + ε²)^{1/6} [W m⁻² K⁻¹].
+
+    Written as exp(log(q)/6): its derivative reuses the value (y/(6q) dq) instead of a
+    second power, and XLA's CPU exp/log are cheaper than its pow or cbrt. This term sits
+    inside every Newton iteration of the energy balance (``benchmarks/bench_mcmc.py``).
+    """
+    q = temperature_difference**2 + floor**2
+    return 1.7 * jnp.exp(jnp.log(q) / 6.0)
+
+
+def _simple_forced(wind_speed, characteristic_length, floor):
+    """Forced part of eq. 16, 6 (V_a² + u₀²)^0.4 / L^0.2 [W m⁻² K⁻¹] (independent of T_s)."""
+    return 6.0 * (_f(wind_speed) ** 2 + floor**2) ** 0.4 / _f(characteristic_length) ** 0.2
 
 
 def convective_heat_flux(

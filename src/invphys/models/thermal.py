@@ -639,17 +639,14 @@ class ThermalModel(eqx.Module):
 
     # -- pieces ------------------------------------------------------------------------
 
-    def _h(self, Ts, Ta, u, p, scale):
+    def _h(self, Ts, Ta, u, p, scale, forced=None):
         if self.convection == "simple":
-            return _cv.heat_transfer_coefficient_simple(
-                Ts,
-                Ta,
-                u,
-                self.characteristic_length,
-                convection_scale=scale,
-                wind_speed_floor=self.wind_speed_floor,
-                temperature_difference_floor=self.temperature_difference_floor,
-            )
+            # eq. 16 = scale (free(ΔT) + forced(u)); the forced part does not depend on T_s
+            # and comes precomputed for the whole series (``forced``), out of the Newton loop.
+            if forced is None:
+                forced = _cv._simple_forced(u, self.characteristic_length, self.wind_speed_floor)
+            free = _cv._simple_free(Ts - Ta, self.temperature_difference_floor)
+            return scale * (free + forced)
         return _cv.heat_transfer_coefficient_flat_plate(
             Ts,
             Ta,
@@ -666,7 +663,7 @@ class ThermalModel(eqx.Module):
 
     def _fluxes(self, Ts, a):
         """Every flux of the balance at T_s for the step inputs ``a`` (a dict)."""
-        h = self._h(Ts, a["Ta"], a["u"], a["p"], a["scale"])
+        h = self._h(Ts, a["Ta"], a["u"], a["p"], a["scale"], a.get("h_forced"))
         emitted = a["eps"] * STEFAN_BOLTZMANN * Ts**4
         convection = h * (Ts - a["Ta"])
         conduction = a["g0"] + a["g1"] * Ts
@@ -761,6 +758,10 @@ class ThermalModel(eqx.Module):
             "p": series(d.pressure, STANDARD_PRESSURE),
             "rh": series(d.relative_humidity, 0.0),
         }
+        if self.convection == "simple":
+            xs["h_forced"] = _cv._simple_forced(
+                xs["u"], self.characteristic_length, self.wind_speed_floor
+            )
         T_init = P.get("interior_temperature_initial")
 
         # -- conduction backend: initial state, per-step affine coefficients, update ----
@@ -775,16 +776,17 @@ class ThermalModel(eqx.Module):
                 far_default = P.get("far_side_temperature", T_init)
                 xs["far"] = far if far is not None else zeros + far_default
             state0 = T_init
+            # The node's weights and decay depend on R, C and Δt only (β also on the far
+            # side's series): computed once, before the time loop, not in every step.
+            _cd._check_node(R, C, dt, R2)
+            alpha, beta, decay, phi, g = _cd._node_terms(R, C, dt, xs.get("far"), R2)
+            xs["node_beta"] = zeros + beta
 
             def coefficients(state, x):
-                return _cd.interior_node_flux_coefficients(
-                    state, R, C, dt, far_side_temperature=x.get("far"), far_side_r_value=R2
-                )
+                return _cd._node_flux(state, alpha, x["node_beta"], phi, g)
 
             def advance(state, Ts, x):
-                new = _cd.interior_node_update(
-                    state, Ts, R, C, dt, far_side_temperature=x.get("far"), far_side_r_value=R2
-                )
+                new = _cd._node_advance(state, Ts, alpha, x["node_beta"], decay)
                 return new, new
 
         elif self.conduction == "r_value":
