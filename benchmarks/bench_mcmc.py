@@ -394,6 +394,15 @@ def main(argv=None):
         f"({n_one}; {a.rounds * n_one} steps in all, extrapolated to the run's length)"
     )
     print("  per round:", {k: [round(x, 4) for x in v] for k, v in times.items()})
+    # The ratio within each round (the same load for both) is the fairest statistic on a
+    # shared machine; the table's ratios use the medians above, these show their spread.
+    r_one = np.array(times["one"]) / np.array(times["jax"])
+    r_vec = np.array(times["vec"]) / np.array(times["jax"])
+    print(
+        f"  per-round ratios: per-walker/JAX median {np.median(r_one):.0f}× "
+        f"(range {r_one.min():.0f}–{r_one.max():.0f}), vectorised/JAX median "
+        f"{np.median(r_vec):.1f}× (range {r_vec.min():.1f}–{r_vec.max():.1f})"
+    )
     jax_step = t_jax_i  # the sampler loop alone, like the NumPy runs
 
     rows = [
