@@ -6,6 +6,8 @@ message names the file, the line or column, what was expected and what was found
 
 from ._atomic import atomic_write_bytes as atomic_write_bytes
 from ._atomic import atomic_write_text as atomic_write_text
+from ._bsrn import BSRN_COLUMNS as BSRN_COLUMNS
+from ._bsrn import read_bsrn as read_bsrn
 from ._errors import ColumnError as ColumnError
 from ._errors import InputError as InputError
 from ._errors import LogError as LogError
@@ -54,6 +56,7 @@ from ._video import check_video_time as check_video_time
 from ._video import read_video as read_video
 
 __all__ = [
+    "BSRN_COLUMNS",
     "Calibration",
     "ColumnError",
     "ColumnRequest",
@@ -96,6 +99,7 @@ __all__ = [
     "load_run",
     "model_grid",
     "parse_timezone",
+    "read_bsrn",
     "read_log",
     "read_surfrad",
     "read_video",

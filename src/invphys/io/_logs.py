@@ -1,4 +1,4 @@
-"""Log readers (CSV, Parquet, SURFRAD), timestamps, unit conversion, and alignment of logs onto
+"""Log readers (CSV, Parquet, SURFRAD, BSRN), timestamps, unit conversion, and alignment of logs onto
 the model's time step, with gaps masked and reported rather than filled.
 
 Reading
@@ -106,11 +106,15 @@ class LogTable:
     values
         Requested name → float64 array in SI units (NaN = missing).
     lines
-        File line (CSV) or row (Parquet, SURFRAD record) number of each record.
+        File line (CSV, BSRN extract) or row (Parquet, SURFRAD or BSRN archive record) number
+        of each record.
     warnings
         Clipping counts and similar notes.
     sha256
         SHA-256 of the file's bytes.
+    site
+        The station (name, latitude, east-positive longitude [deg], elevation [m]) where the
+        file states it (SURFRAD, BSRN), else ``None``.
     """
 
     path: Path
@@ -119,6 +123,7 @@ class LogTable:
     lines: np.ndarray
     warnings: tuple[str, ...]
     sha256: str
+    site: Mapping | None = None
 
 
 def file_sha256(path: str | Path) -> str:
@@ -531,11 +536,12 @@ def read_log(
     Parameters
     ----------
     path
-        The log file (``None`` with ``format="surfrad"``: the embedded Alamosa day).
+        The log file (``None`` with ``format="surfrad"``: the embedded Alamosa day; with
+        ``format="bsrn"``: the embedded Payerne days).
     columns
         Output name → :class:`ColumnRequest` (log column, declared unit, quantity).
     format
-        ``"csv"``, ``"parquet"`` or ``"surfrad"``.
+        ``"csv"``, ``"parquet"``, ``"surfrad"`` or ``"bsrn"`` (:func:`invphys.io.read_bsrn`).
     time_column
         The column holding the timestamps (CSV and Parquet).
     time_format
@@ -564,33 +570,45 @@ def read_log(
     """
     fmt = format
     warnings: list[str] = []
-    if fmt == "surfrad":
-        from ._surfrad import SURFRAD_COLUMNS, read_surfrad
+    if fmt in ("surfrad", "bsrn"):
+        if fmt == "surfrad":
+            from ._surfrad import SURFRAD_COLUMNS as mapping
+            from ._surfrad import read_surfrad as reader
 
+            label, what = "SURFRAD", "SURFRAD file"
+        else:
+            from ._bsrn import BSRN_COLUMNS as mapping
+            from ._bsrn import read_bsrn as reader
+
+            label, what = "BSRN", "BSRN file"
         if path is not None:
             path = Path(path)
-            _check_file(path, "SURFRAD file", key)
+            _check_file(path, what, key)
         try:
-            df = read_surfrad(path)
-        except InputError:
+            df = reader(path)
+        except InputError as e:
+            if key is not None and e.key is None:
+                e.key = key
+                e.args = (e._format(),)
             raise
         except (ValueError, FileNotFoundError) as e:
             raise LogError(str(e), key=key) from None
         src = Path(df.attrs["source"])
-        lines = np.arange(3, len(df) + 3, dtype=np.int64)  # two header lines
+        if fmt == "surfrad":
+            lines = np.arange(3, len(df) + 3, dtype=np.int64)  # two header lines
+        else:
+            lines = np.asarray(df.attrs["lines"], dtype=np.int64)
         time = pd.DatetimeIndex(df.index, name="time").as_unit("ns")
         out = {}
         for name, req in columns.items():
-            col = SURFRAD_COLUMNS.get(req.column, req.column)
+            col = mapping.get(req.column, req.column)
             if col not in df.columns:
-                raise _missing_column(
-                    src, req.column, list(SURFRAD_COLUMNS) + list(df.columns), req.key
-                )
+                raise _missing_column(src, req.column, list(mapping) + list(df.columns), req.key)
             q = QUANTITIES[req.quantity]
             unit = get_unit(q_si := _si_name(q.kind))
             if req.unit is not None and get_unit(req.unit, q.kind, key=req.key).name != q_si:
                 raise InputError(
-                    "SURFRAD columns are read in SI units",
+                    f"{label} columns are read in SI units",
                     file=src,
                     key=req.key,
                     expected=f'no unit, or unit = "{q_si}"',
@@ -607,7 +625,9 @@ def read_log(
             )
             warnings += w
             out[name] = v
-        return LogTable(src, time, out, lines, tuple(warnings), file_sha256(src))
+        return LogTable(
+            src, time, out, lines, tuple(warnings), file_sha256(src), df.attrs.get("site")
+        )
 
     if path is None:
         raise LogError("a log needs a path", key=key, expected='path = "FILE"', found="none")
@@ -653,7 +673,7 @@ def read_log(
             "unknown log format",
             file=path,
             key=key,
-            expected="csv, parquet or surfrad",
+            expected="csv, parquet, surfrad or bsrn",
             found=repr(fmt),
         )
 

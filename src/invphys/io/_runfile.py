@@ -83,7 +83,9 @@ SLAB_BOTTOM = ("adiabatic", "film", "fixed")
 FAR_SIDE = ("fit", "logged", "none")
 NOISE_MODELS = ("ar1", "white")
 PRIOR_KINDS = ("lognormal", "normal", "truncnormal", "uniform")
-LOG_FORMATS = ("csv", "parquet", "surfrad")
+LOG_FORMATS = ("bsrn", "csv", "parquet", "surfrad")
+#: Log formats whose reader knows its columns and returns SI units (path optional: embedded data).
+_STATION_FORMATS = ("bsrn", "surfrad")
 SAMPLERS = ("emcee", "nuts")
 
 #: Quantities a ``[logs.*] columns`` table may map (the model's drivers).
@@ -119,6 +121,18 @@ _SURFRAD_DEFAULT_COLUMNS = {
     "shortwave_diffuse": "diffuse",
     "longwave_down": "dw_ir",
 }
+
+# BSRN measures no wind: a run on BSRN logs sets [model] wind_speed (see docs/run-files.md).
+_BSRN_DEFAULT_COLUMNS = {
+    "air_temperature": "temp_air",
+    "relative_humidity": "relative_humidity",
+    "pressure": "pressure",
+    "shortwave_down": "ghi",
+    "shortwave_direct_normal": "dni",
+    "shortwave_diffuse": "dhi",
+    "longwave_down": "lwd",
+}
+_DEFAULT_COLUMNS = {"surfrad": _SURFRAD_DEFAULT_COLUMNS, "bsrn": _BSRN_DEFAULT_COLUMNS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -302,6 +316,7 @@ class ModelOptions:
     max_gap: int
     start: pd.Timestamp | None
     end: pd.Timestamp | None
+    wind_speed: float | None = None  # assumed constant wind [m s-1] when no log has wind
 
     @property
     def time_step_seconds(self) -> float:
@@ -1076,7 +1091,7 @@ def _parse_logs(ctx: _Ctx, root: _Table) -> tuple[dict[str, LogSpec], dict, dict
     for name, item, header, block in entries:
         t = _Table(ctx, item, header, "", block)
         fmt = t.take("format", "str", "csv", LOG_FORMATS)
-        path_s = t.take("path", "str", None if fmt == "surfrad" else _REQUIRED)
+        path_s = t.take("path", "str", None if fmt in _STATION_FORMATS else _REQUIRED)
         time_column = t.take("time_column", "str", "time")
         time_format = t.take("time_format", "str", "iso")
         if time_format not in ("iso", "unix") and "%" not in time_format:
@@ -1113,10 +1128,10 @@ def _parse_logs(ctx: _Ctx, root: _Table) -> tuple[dict[str, LogSpec], dict, dict
         cols_t = t.table("columns")
         columns: dict[str, ColumnRequest] = {}
         col_settings: dict[str, dict] = {}
-        if cols_t is None and fmt != "surfrad":
+        if cols_t is None and fmt not in _STATION_FORMATS:
             pass
         elif cols_t is None:
-            for q, c in _SURFRAD_DEFAULT_COLUMNS.items():
+            for q, c in _DEFAULT_COLUMNS[fmt].items():
                 columns[q] = ColumnRequest(c, None, q, f"{header} columns.{q}")
                 col_settings[q] = {"column": c, "unit": SI_UNITS[QUANTITIES[q].kind]}
         else:
@@ -1137,7 +1152,7 @@ def _parse_logs(ctx: _Ctx, root: _Table) -> tuple[dict[str, LogSpec], dict, dict
                         hint=did_you_mean(q, DRIVER_QUANTITIES),
                     )
                 ckey = f"{header} columns.{q}"
-                if isinstance(spec, str) and fmt == "surfrad":
+                if isinstance(spec, str) and fmt in _STATION_FORMATS:
                     spec = {"column": spec}
                 if not isinstance(spec, dict):
                     raise cols_t.err(
@@ -1148,7 +1163,7 @@ def _parse_logs(ctx: _Ctx, root: _Table) -> tuple[dict[str, LogSpec], dict, dict
                     )
                 ct = _Table(ctx, spec, header, f"columns.{q}.", block)
                 column = ct.take("column", "str")
-                unit = ct.take("unit", "str", None if fmt == "surfrad" else _REQUIRED)
+                unit = ct.take("unit", "str", None if fmt in _STATION_FORMATS else _REQUIRED)
                 ct.done()
                 kind = QUANTITIES[q].kind
                 if unit is not None:
@@ -1288,6 +1303,34 @@ def _parse_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
             found=f"{s['characteristic_length']:g}",
         )
     s["latent_heat"] = t.take("latent_heat", "bool", False)
+    # an assumed constant wind for logs without a wind measurement (BSRN)
+    t.allowed.append("wind_speed")
+    wind = t.data.get("wind_speed")
+    if wind is not None:
+        if isinstance(wind, bool) or not isinstance(wind, int | float):
+            raise t.err(
+                "wind_speed",
+                value=wind,
+                expected="a number: the assumed constant wind speed [m s-1] (logs without wind)",
+                found=_toml_repr(wind),
+            )
+        if not (math.isfinite(wind) and 0.0 <= wind <= 75.0):
+            raise t.err(
+                "wind_speed",
+                value=wind,
+                cls=PhysicalRangeError,
+                expected="a wind speed in [0, 75] m s-1",
+                found=f"{wind:g}",
+            )
+        if "wind_speed" in mapped:
+            raise t.err(
+                "wind_speed",
+                value=wind,
+                what="wind speed given twice",
+                expected="either a logged wind_speed or [model] wind_speed (an assumed constant)",
+                found="a [logs] columns.wind_speed entry as well",
+            )
+        s["wind_speed"] = float(wind)
     s["surface_heat_capacity"] = t.take("surface_heat_capacity", "bool", False)
     s["shading"] = t.take("shading", "str", "none", SHADING)
     s["solar_position"] = t.take("solar_position", "str", "spencer", ("spa", "spencer"))
@@ -1324,7 +1367,18 @@ def _parse_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
         )
     t.done()
     # drivers the choices need
-    need = [("air_temperature", "always"), ("wind_speed", "always")]
+    need = [("air_temperature", "always")]
+    if wind is None and "wind_speed" not in mapped:
+        raise ctx.error(
+            key="[model] wind_speed",
+            what="no wind speed: the convection model needs one",
+            expected="a logged wind_speed ([logs.NAME] columns.wind_speed = { column = ..., "
+            "unit = ... }) or, for a station that measures no wind (BSRN), an assumed constant "
+            '[model] wind_speed = 2.0 [m s-1] with convection_scale = "fit"',
+            found="no log maps wind_speed and [model] has no wind_speed",
+        )
+    if wind is None:
+        need.append(("wind_speed", "always"))
     if s["incoming_radiation"] == "measured":
         need.append(("shortwave_down", 'incoming_radiation = "measured"'))
     if s["incoming_radiation"] == "model1":
@@ -1371,6 +1425,7 @@ def _parse_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
         max_gap=max_gap,
         start=start,
         end=end,
+        wind_speed=s.get("wind_speed"),
     )
     return opts, s, required
 
@@ -2026,7 +2081,7 @@ def load_run(path: str | Path) -> Run:
             )
         column = st.take("column", "str")
         fmt = logs[log].format
-        unit_s = st.take("unit", "str", SI_UNITS[qkind] if fmt == "surfrad" else _REQUIRED)
+        unit_s = st.take("unit", "str", SI_UNITS[qkind] if fmt in _STATION_FORMATS else _REQUIRED)
         unit = get_unit(
             unit_s,
             qkind,
@@ -2395,7 +2450,7 @@ def load_run(path: str | Path) -> Run:
     for sp in sensors_pre:
         requests[sp["log"]][f"sensor:{sp['name']}"] = ColumnRequest(
             sp["column"],
-            sp["unit_s"] if logs[sp["log"]].format != "surfrad" else None,
+            sp["unit_s"] if logs[sp["log"]].format not in _STATION_FORMATS else None,
             sp["quantity"],
             f'[[sensors]] "{sp["name"]}" column = "{sp["column"]}"',
         )
@@ -2438,6 +2493,16 @@ def load_run(path: str | Path) -> Run:
                 warnings.append(
                     f"{ctx.label}: [site] ({site.latitude:g}, {site.longitude:g}) differs from the "
                     f"SURFRAD file's station {ss['name']} ({ss['latitude']:g}, {ss['longitude']:g})"
+                )
+        if spec.format == "bsrn":
+            bs = tab.site
+            if bs is not None and (
+                abs(bs["latitude"] - site.latitude) > 0.1
+                or abs(bs["longitude"] - site.longitude) > 0.1
+            ):
+                warnings.append(
+                    f"{ctx.label}: [site] ({site.latitude:g}, {site.longitude:g}) differs from the "
+                    f"BSRN file's station {bs['name']} ({bs['latitude']:g}, {bs['longitude']:g})"
                 )
 
     # ---- the model grid -------------------------------------------------------------------------
@@ -2491,6 +2556,18 @@ def load_run(path: str | Path) -> Run:
         warnings.append(
             f"pressure is not logged: the standard-atmosphere value for "
             f"{site.elevation:g} m, {p0:.0f} Pa, is used at every step"
+        )
+    if model.wind_speed is not None:
+        drivers["wind_speed"] = np.full(len(grid), model.wind_speed)
+        warnings.append(
+            f"wind_speed is not logged: the assumed constant [model] wind_speed = "
+            f"{model.wind_speed:g} m s-1 is used at every step"
+            + (
+                ""
+                if model.convection_scale == "fit"
+                else ' (convection_scale is fixed: set convection_scale = "fit" to fit the '
+                "convection instead of trusting the assumed wind)"
+            )
         )
     required_now = [q for q in required if q in drivers]
     driver_ok = np.ones(len(grid), dtype=bool)
@@ -2828,7 +2905,7 @@ def _rgb_requests(rgb_sensors, requests, logs) -> None:
         for col, obs in zip(rs.columns, rs.channel_names, strict=True):
             requests[rs.log][f"sensor:{obs}"] = ColumnRequest(
                 col,
-                "fraction" if logs[rs.log].format != "surfrad" else None,
+                "fraction" if logs[rs.log].format not in _STATION_FORMATS else None,
                 "shaded_fraction",  # a [0, 1] fraction: camera values normalised to full scale
                 f'[[sensors]] "{rs.name}" columns = "{col}"',
             )
