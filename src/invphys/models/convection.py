@@ -31,6 +31,7 @@ correlation's magnitude (PHYSICS.md §4).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -587,6 +588,8 @@ def nusselt_flat_plate(
 # The laminar (0.54 Ra^1/4) and turbulent (0.15 Ra^1/3) upper-surface correlations cross at
 # Ra* = (0.54/0.15)^12 ≈ 4.7e6 (not at the tabulated 1e7, where they differ by 6 %).
 _RA_CROSS = (0.54 / 0.15) ** 12
+_LOG_RA_CROSS = math.log(_RA_CROSS)
+_STABILITY_WIDTH = 0.25  # K, the default width of the stable/unstable blend in ΔT
 
 
 def nusselt_free_horizontal_unstable(
@@ -622,9 +625,10 @@ def nusselt_free_horizontal_unstable(
     >>> round(float(nusselt_free_horizontal_unstable(1e9)), 1)
     150.0
     """
-    ra = _f(rayleigh)
-    s = _smooth_step(jnp.log(ra / _RA_CROSS) / transition_width)
-    return (1.0 - s) * 0.54 * ra**0.25 + s * 0.15 * ra ** (1.0 / 3.0)
+    log_ra = jnp.log(_f(rayleigh))
+    s = _smooth_step((log_ra - _LOG_RA_CROSS) / transition_width)
+    # Powers as exp(p log Ra): one log for both (and the blend), no power in the derivative.
+    return (1.0 - s) * 0.54 * jnp.exp(0.25 * log_ra) + s * 0.15 * jnp.exp(log_ra / 3.0)
 
 
 def nusselt_free_horizontal_stable(rayleigh: BatchIn) -> BatchOut:
@@ -653,11 +657,14 @@ def nusselt_free_horizontal_stable(rayleigh: BatchIn) -> BatchOut:
     >>> round(float(nusselt_free_horizontal_stable(1e8)), 2)
     27.0
     """
-    return 0.27 * _f(rayleigh) ** 0.25
+    return 0.27 * jnp.exp(0.25 * jnp.log(_f(rayleigh)))
 
 
 def nusselt_free_horizontal(
-    rayleigh: BatchIn, temperature_difference: BatchIn, *, stability_width: float = 0.25
+    rayleigh: BatchIn,
+    temperature_difference: BatchIn,
+    *,
+    stability_width: float = _STABILITY_WIDTH,
 ) -> BatchOut:
     r"""Free-convection Nusselt number of an upward-facing plate, stable and unstable blended.
 
@@ -776,7 +783,9 @@ def combine_heat_transfer_coefficients(
     >>> round(float(combine_heat_transfer_coefficients(3.0, 4.0)), 3)
     4.498
     """
-    return (_f(forced) ** exponent + _f(free) ** exponent) ** (1.0 / exponent)
+    n = int(exponent) if float(exponent).is_integer() else exponent  # x**3: multiplications
+    total = _f(forced) ** n + _f(free) ** n
+    return jnp.exp(jnp.log(total) / exponent)  # total^(1/n); its derivative reuses the value
 
 
 def heat_transfer_coefficient_flat_plate(
@@ -792,7 +801,7 @@ def heat_transfer_coefficient_flat_plate(
     convection_scale: BatchIn = 1.0,
     wind_speed_floor: float = 0.1,
     temperature_difference_floor: float = 0.1,
-    stability_width: float = 0.25,
+    stability_width: float = _STABILITY_WIDTH,
 ) -> BatchOut:
     r"""Convection coefficient of an upward-facing plate: forced flat plate plus free convection.
 
@@ -862,14 +871,38 @@ def heat_transfer_coefficient_flat_plate(
     L = _f(characteristic_length)
     film = 0.5 * (Ts + Ta)
     props = air_properties(film, pressure, variant=air)
-    u = jnp.sqrt(_f(wind_speed) ** 2 + wind_speed_floor**2)
-    re = reynolds_number(u, L, props.kinematic_viscosity)
-    h_forced = heat_transfer_coefficient_from_nusselt(
-        nusselt_flat_plate(re, props.prandtl_number), props.thermal_conductivity, L
-    )
+    h_forced = _flat_plate_forced(wind_speed, L, props, wind_speed_floor)
     if forced_only:
         return _f(convection_scale) * h_forced
-    L_n = L if free_convection_length is None else _f(free_convection_length)
+    h_free = _flat_plate_free(
+        Ts,
+        Ta,
+        L if free_convection_length is None else _f(free_convection_length),
+        props,
+        temperature_difference_floor,
+        stability_width,
+    )
+    return _f(convection_scale) * combine_heat_transfer_coefficients(h_forced, h_free)
+
+
+def _flat_plate_forced(wind_speed, characteristic_length, props, wind_speed_floor):
+    """Forced part of :func:`heat_transfer_coefficient_flat_plate` [W m⁻² K⁻¹].
+
+    Independent of T_s when the air properties are constant (``air="constant"``), so a
+    time loop can compute it once for the whole series.
+    """
+    u = jnp.sqrt(_f(wind_speed) ** 2 + wind_speed_floor**2)
+    re = reynolds_number(u, characteristic_length, props.kinematic_viscosity)
+    return heat_transfer_coefficient_from_nusselt(
+        nusselt_flat_plate(re, props.prandtl_number),
+        props.thermal_conductivity,
+        characteristic_length,
+    )
+
+
+def _flat_plate_free(Ts, Ta, L_n, props, temperature_difference_floor, stability_width):
+    """Free part of :func:`heat_transfer_coefficient_flat_plate` [W m⁻² K⁻¹]."""
+    film = 0.5 * (Ts + Ta)
     dT = Ts - Ta
     ra = rayleigh_number(
         dT,
@@ -879,12 +912,11 @@ def heat_transfer_coefficient_flat_plate(
         film,
         temperature_difference_floor=temperature_difference_floor,
     )
-    h_free = heat_transfer_coefficient_from_nusselt(
+    return heat_transfer_coefficient_from_nusselt(
         nusselt_free_horizontal(ra, dT, stability_width=stability_width),
         props.thermal_conductivity,
         L_n,
     )
-    return _f(convection_scale) * combine_heat_transfer_coefficients(h_forced, h_free)
 
 
 def heat_transfer_coefficient_simple(

@@ -647,6 +647,20 @@ class ThermalModel(eqx.Module):
                 forced = _cv._simple_forced(u, self.characteristic_length, self.wind_speed_floor)
             free = _cv._simple_free(Ts - Ta, self.temperature_difference_floor)
             return scale * (free + forced)
+        if forced is not None:  # flat plate, constant air: forced part precomputed
+            if self.convection == "forced_only":
+                return scale * forced
+            props = _cv.air_properties(0.5 * (Ts + Ta), p, variant=self.air)
+            L_n = self.free_convection_length
+            free = _cv._flat_plate_free(
+                Ts,
+                Ta,
+                _f(self.characteristic_length if L_n is None else L_n),
+                props,
+                self.temperature_difference_floor,
+                _cv._STABILITY_WIDTH,
+            )
+            return scale * _cv.combine_heat_transfer_coefficients(forced, free)
         return _cv.heat_transfer_coefficient_flat_plate(
             Ts,
             Ta,
@@ -758,9 +772,16 @@ class ThermalModel(eqx.Module):
             "p": series(d.pressure, STANDARD_PRESSURE),
             "rh": series(d.relative_humidity, 0.0),
         }
+        # Convection terms that do not depend on T_s, computed once for the whole series
+        # (vectorised) instead of in every Newton iteration of every step.
         if self.convection == "simple":
             xs["h_forced"] = _cv._simple_forced(
                 xs["u"], self.characteristic_length, self.wind_speed_floor
+            )
+        elif self.air == "constant":
+            props = _cv.air_properties(xs["Ta"], xs["p"], variant="constant")
+            xs["h_forced"] = _cv._flat_plate_forced(
+                xs["u"], _f(self.characteristic_length), props, self.wind_speed_floor
             )
         T_init = P.get("interior_temperature_initial")
 
