@@ -119,6 +119,23 @@ def test_residual_after_every_solve_and_budget_closes(surfrad, config):
     assert np.all(np.isfinite(np.asarray(r.surface_temperature)))
     # every option's h at calm minutes stays positive (forced-only has its floor u0)
     assert float(jnp.min(r.heat_transfer_coefficient)) > 0
+    # The time loop computes the T_s-independent parts of h once for the series; h must
+    # still be the public correlation evaluated at the solved T_s, step by step.
+    model = ThermalModel(**config)
+    if model.convection == "simple":
+        h = cv.heat_transfer_coefficient_simple(
+            r.surface_temperature, drivers.air_temperature, drivers.wind_speed
+        )
+    else:
+        h = cv.heat_transfer_coefficient_flat_plate(
+            r.surface_temperature,
+            drivers.air_temperature,
+            drivers.wind_speed,
+            pressure=drivers.pressure,
+            air=model.air,
+            forced_only=model.convection == "forced_only",
+        )
+    np.testing.assert_allclose(r.heat_transfer_coefficient, h, rtol=1e-12)
 
 
 def test_steady_balance_against_brentq():
