@@ -122,6 +122,34 @@ def test_mask_nan_frames_chunking_and_float32(video, maps):
         assert d.max() < 0.1, (k, d.max())
 
 
+def test_prepass_in_small_blocks(video, maps, monkeypatch):
+    # The dead/saturation pre-pass reads the stack in blocks of _PREPASS_BYTES (so its
+    # copies stay small whatever the pixel count); with blocks of 7 pixels the planted bad
+    # pixels fall in different blocks and block edges are crossed: same statuses and
+    # counts as the generator planted, and as the one-block pass of the `maps` fixture.
+    from invphys.fit import _pixels
+
+    monkeypatch.setattr(_pixels, "_PREPASS_BYTES", 8 * video.values.shape[0] * 7)
+    sel = video.dead | video.nan | video.saturated
+    sel[0, :3] = True
+    m = fit_pixels(
+        video.drivers,
+        video.values,
+        time_step=video.time_step,
+        params=video_params(video),
+        saturation=video.saturation,
+        mask=sel,
+        chunk_size=64,
+    )
+    assert (m.status[video.dead] == PixelStatus.DEAD).all()
+    assert (m.status[video.nan] == PixelStatus.NAN_DATA).all()
+    assert (m.status[video.saturated] == PixelStatus.SATURATED).all()
+    assert (m.n_saturated[video.saturated] == round(0.1 * 144)).all()
+    assert (m.status[~sel] == PixelStatus.NOT_SELECTED).all()
+    np.testing.assert_array_equal(m.status[sel], maps.status[sel])
+    np.testing.assert_array_equal(m.n_saturated[sel], maps.n_saturated[sel])
+
+
 def test_write_maps_xarray_readable(tmp_path, maps):
     p = write_maps(maps, tmp_path / "maps.nc", attrs={"run": "test"})
     with xr.open_dataset(p) as ds:

@@ -32,6 +32,8 @@ from ._params import Param
 __all__ = ["PixelMaps", "PixelStatus", "fit_pixels", "write_maps"]
 
 VIDEO_SENSOR_KINDS = ("surface_temperature", "band_radiance")
+#: Size of one block of the dead/saturation pre-pass over the stack. [bytes]
+_PREPASS_BYTES = 32 * 2**20
 SENSOR_UNITS = {"surface_temperature": "K", "band_radiance": "W m-2 sr-1"}
 
 #: jaxtyping shape annotations (aliases keep ruff's F722 away from the shape strings).
@@ -453,8 +455,11 @@ def fit_pixels(
     # dead pixels (constant finite series) and saturation, over the selected pixels
     idx_sel = np.flatnonzero(sel)
     todo = []
-    for lo in range(0, idx_sel.size, 65536):  # bounded temporaries
-        ii = idx_sel[lo : lo + 65536]
+    # blocks of about _PREPASS_BYTES of float64 whatever the frame count: the copy and its
+    # temporaries stay small next to the stack (65 536 pixels x 760 frames were 0.8 GB)
+    block_px = max(1, _PREPASS_BYTES // (8 * max(n, 1)))
+    for lo in range(0, idx_sel.size, block_px):
+        ii = idx_sel[lo : lo + block_px]
         block = flat[:, ii]
         finite = np.isfinite(block)
         with np.errstate(invalid="ignore"):
