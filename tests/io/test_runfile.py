@@ -589,3 +589,46 @@ def test_your_own_csv_end_to_end_fit():
     assert fit.result.converged
     assert rmse < 3.0
     assert 0.05 < v["albedo"] < 0.6 and 100 < v["thermal_inertia"] < 5000
+
+
+# ---- logs without wind (BSRN-like stations): [model] wind_speed ------------------------------
+LOGS_NO_WIND = LOGS.replace('wind_speed = { column = "wind", unit = "m/s" }\n', "")
+
+
+def test_no_wind_anywhere_is_a_clear_error(tmp_path):
+    assert "wind_speed" not in LOGS_NO_WIND
+    with pytest.raises(RunFileError) as e:
+        load_run(case(tmp_path, logs=LOGS_NO_WIND))
+    msg = str(e.value)
+    assert "run.toml" in msg and "[model] wind_speed" in msg
+    assert "no log maps wind_speed" in msg
+    assert "[model] wind_speed = 2.0" in msg and 'convection_scale = "fit"' in msg
+
+
+def test_assumed_constant_wind(tmp_path):
+    model = MODEL + 'wind_speed = 2.0\nconvection_scale = "fit"\n'
+    run = load_run(case(tmp_path, logs=LOGS_NO_WIND, model=model))
+    assert run.model.wind_speed == 2.0
+    assert np.all(run.drivers["wind_speed"] == 2.0) and len(run.drivers["wind_speed"]) == 30
+    assert "convection_scale" in run.surfaces[0].params
+    assert any("assumed constant [model] wind_speed = 2" in w for w in run.warnings)
+    # the same run with the wind logged at 2.0 m/s gives the same drivers
+    (tmp_path / "logged").mkdir()
+    logged = load_run(case(tmp_path / "logged"))
+    np.testing.assert_array_equal(logged.drivers["wind_speed"], run.drivers["wind_speed"])
+
+
+def test_fixed_convection_with_assumed_wind_warns(tmp_path):
+    run = load_run(case(tmp_path, logs=LOGS_NO_WIND, model=MODEL + "wind_speed = 0.5\n"))
+    assert any('set convection_scale = "fit"' in w for w in run.warnings)
+
+
+def test_wind_given_twice(tmp_path):
+    with pytest.raises(RunFileError, match=r"\[model\] wind_speed.*wind speed given twice"):
+        load_run(case(tmp_path, model=MODEL + "wind_speed = 2.0\n"))
+
+
+def test_runs_with_logged_wind_have_no_wind_setting(tmp_path):
+    run = load_run(case(tmp_path))
+    assert run.model.wind_speed is None
+    assert "wind_speed" not in run.settings["model"]
