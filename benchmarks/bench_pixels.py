@@ -1,7 +1,23 @@
 """Benchmark: per-pixel fits of a thermal video (issue 9). Run on demand, not a test.
 
-    python benchmarks/bench_pixels.py                       # ratios on a subset + scaling
-    python benchmarks/bench_pixels.py --pixels 76800        # the full 320 x 240 video
+    python benchmarks/bench_pixels.py                # everything below (~45 min on 2 cores)
+    python benchmarks/bench_pixels.py --no-scaling   # the ratios in one run (~15 min)
+    python benchmarks/bench_pixels.py --scaling-only # the scaling tables (~30 min)
+    python benchmarks/bench_pixels.py --scaling-only --scaling-pixels 76800 --scaling-steps ""
+                                                     # the full 320 x 240 x 760 video only
+    python benchmarks/bench_pixels.py --scaling-only --steps 76 --scaling-pixels 2560 \
+        --scaling-steps ""                           # 76 steps of 90 s (night only)
+
+Ratios (defaults): fit_pixels on 2560 pixels (8 x 320), optimistix on 256 random ones of
+them, scipy on 200 random ones, the NumPy LM on 256 random ones; chunk 256 for ours and
+optimistix; the same data, starts and bounds. Scaling, one fresh process per point:
+pixels 256 / 2560 / 25 600 / 76 800 (the full video, 240 x 320) at 760 steps of 90 s;
+steps 76 / 240 / 760 / 7600 at 2560 pixels over the same 19 h of the day (steps of 900 /
+285 / 90 / 9 s, the 1-min SURFRAD records interpolated), so the problem (and its LM step
+count) stays the same and only the series length changes. Each point reports the warm
+time net of any compilation JAX reports inside it, the mean Levenberg-Marquardt steps per
+pixel, the peak RSS of the fit (kernel VmHWM reset after the video is generated, the
+stack itself included) and ru_maxrss of the whole process.
 
 Workload: 760 steps of 1.5 min (19 h) of the SURFRAD Alamosa day (2016-01-01 00:00 UTC on;
 the 1-min records linearly interpolated to the 90-s step, not repeated), a synthetic video
@@ -19,14 +35,14 @@ Methods, each timed warm (compilation excluded, reported separately):
               JAX forward model, the same bound transform (invphys.fit.ParamSpace), the same
               chunk size;
   scipy       scipy.optimize.least_squares(method="trf", bounds=...), default 2-point
-              Jacobian and tolerances, looped over a random sample of pixels and extrapolated.
+              Jacobian and tolerances, looped over a random sample of pixels and extrapolated,
               on the same model written in NumPy (numpy_model below: identical to
               invphys's ThermalModel to ~1e-13 K; a Python loop over the steps);
   numpy       a Levenberg-Marquardt written in NumPy, vectorised over pixels (numpy_model on
               (B,) arrays, forward-difference Jacobian), on --numpy-pixels pixels.
 
 Agreement: a parameter agrees when |a - b| <= max(1e-5 |b|, 0.01 stderr_ours); a pixel
-agrees when all four do. Peak memory: ru_maxrss of a fresh subprocess per scaling point.
+agrees when all four do.
 """
 
 from __future__ import annotations
@@ -45,21 +61,37 @@ import numpy as np
 FREE = ("albedo", "emissivity", "r_value", "interior_temperature_initial")
 
 
+_COMPILE_S = [0.0]  # seconds JAX reports spent tracing/lowering/compiling, running total
+
+
 def _setup():
     import jax
 
     jax.config.update("jax_enable_x64", True)
 
+    def listen(name, secs, **_):
+        if name.startswith("/jax/core/compile/"):
+            _COMPILE_S[0] += secs
 
-def make(pixels: int, steps: int, seed: int = 0):
+    jax.monitoring.register_event_duration_secs_listener(listen)
+
+
+def layout(pixels: int) -> tuple[int, int]:
+    """(ny, nx) of a video of ``pixels`` pixels: rows of the camera's 320 where they fit
+    (76 800 -> 240 x 320, the full video), else rows of 16."""
+    nx = 320 if pixels % 320 == 0 else 16 if pixels % 16 == 0 else pixels
+    return pixels // nx, nx
+
+
+def make(pixels: int, steps: int, seed: int = 0, time_step: float = 90.0):
     from invphys.synthetic import synthetic_video, video_params
 
-    nx = 16 if pixels % 16 == 0 else pixels
+    ny, nx = layout(pixels)
     v = synthetic_video(
-        ny=pixels // nx,
+        ny=ny,
         nx=nx,
         n_steps=steps,
-        time_step=90.0,
+        time_step=time_step,
         n_dead=0,
         n_saturated=0,
         n_nan=0,
@@ -68,20 +100,54 @@ def make(pixels: int, steps: int, seed: int = 0):
     return v, video_params(v)
 
 
-def run_ours(v, params, chunk, dtype="float64"):
+class LMSteps:
+    """Records the Levenberg-Marquardt steps of every pixel fit_pixels solves (a wrapper
+    around the least_squares_batch that invphys.fit._pixels calls; benchmark-only
+    instrumentation, the solve itself is untouched)."""
+
+    def __enter__(self):
+        from invphys.fit import _pixels
+
+        self._mod, self._orig, self.steps, self.rounds = _pixels, _pixels.least_squares_batch, [], 0
+
+        def wrapped(*args, **kw):
+            res = self._orig(*args, **kw)
+            self.steps.append(np.asarray(res.n_steps))
+            self.rounds += int(res.n_rounds)
+            return res
+
+        _pixels.least_squares_batch = wrapped
+        return self
+
+    def __exit__(self, *exc):
+        self._mod.least_squares_batch = self._orig
+
+
+def run_ours(v, params, chunk, dtype="float64", warmup_pixels=1024):
+    """fit_pixels on the whole video, warm. The warm-up fits the first rows (at least
+    ``warmup_pixels`` pixels, whole rows, at most the video) so that the chunk solve and
+    most of the straggler rounds' bucket shapes are compiled; a shape first met in the
+    timed fit compiles there, and that time (JAX's own compile events) is reported and
+    taken off. Returns (maps, warm seconds net of compilation, compile seconds of the
+    warm-up, compile seconds inside the timed fit, mean LM steps per pixel, LM rounds)."""
     from invphys.fit import fit_pixels
 
     kw = dict(time_step=v.time_step, params=params, chunk_size=chunk, dtype=dtype)
-    n = v.values.shape[0]
-    t = time.perf_counter()
-    # compile: the first chunk's pixels (the round shapes the stragglers need included)
     ny, nx = v.values.shape[1:]
-    rows = max(1, min(ny, chunk // nx))
-    fit_pixels(v.drivers, v.values[:, :rows], **kw)
-    t_compile = time.perf_counter() - t
+    rows = min(ny, max(1, -(-max(chunk, warmup_pixels) // nx)))
     t = time.perf_counter()
-    m = fit_pixels(v.drivers, v.values, **kw)
-    return m, time.perf_counter() - t, t_compile, n
+    fit_pixels(v.drivers, v.values[:, :rows], **kw)
+    t_warm = time.perf_counter() - t
+    c0 = _COMPILE_S[0]
+    with LMSteps() as rec:
+        t = time.perf_counter()
+        m = fit_pixels(v.drivers, v.values, **kw)
+        dt = time.perf_counter() - t
+    c_in = _COMPILE_S[0] - c0
+    # the padded lanes sit at the end of each chunk's n_steps; keep the real ones
+    real = [s[: min(chunk, ny * nx - i * chunk)] for i, s in enumerate(rec.steps)]
+    steps = float(np.concatenate(real).mean())
+    return m, dt - c_in, t_warm, c_in, steps, rec.rounds
 
 
 def _model_fns(v, params):
@@ -317,115 +383,258 @@ def agreement(ours, stderr, other, idx):
     return float(ok.mean())
 
 
-def scaling_point(pixels, steps, chunk):
-    """One scaling point in this (fresh) process; prints one JSON line."""
+def _vm_kib(field: str) -> int | None:
+    """A ``Vm*`` line of /proc/self/status [KiB] (Linux), or None."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _reset_peak_rss() -> bool:
+    """Reset the kernel's peak-RSS mark (VmHWM) of this process (Linux >= 4.0:
+    ``echo 5 > /proc/self/clear_refs``); False where that is not possible."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def scaling_point(pixels, steps, chunk, time_step):
+    """One scaling point in this (fresh) process; prints one JSON line.
+
+    The synthetic video is made first (its generation holds the clean and the noisy
+    stack and temporaries: that peak is the generator's, not fit_pixels'); then only the
+    noisy stack and the drivers are kept, the peak-RSS mark is reset and fit_pixels
+    runs (compile + warm fit). ``peak_fit_mib``: the peak RSS of the fit, the video stack
+    it reads included; ``maxrss_mib``: ru_maxrss of the whole process, generation
+    included."""
+    import gc
+    import types
+
     _setup()
-    v, params = make(pixels, steps)
-    m, dt, tc, _ = run_ours(v, params, chunk)
+    t_gen = time.perf_counter()
+    v, params = make(pixels, steps, time_step=time_step)
+    t_gen = time.perf_counter() - t_gen
+    v = types.SimpleNamespace(drivers=v.drivers, values=v.values, time_step=v.time_step)
+    gc.collect()
+    reset = _reset_peak_rss()
+    rss_before = _vm_kib("VmRSS")
+    m, dt, tc, c_in, lm, rounds = run_ours(v, params, chunk)
+    hwm = _vm_kib("VmHWM") if reset else None
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # MiB (Linux: KiB)
     print(
         json.dumps(
             dict(
                 pixels=pixels,
                 steps=steps,
+                time_step=time_step,
+                chunk=chunk,
                 seconds=dt,
-                compile=tc,
-                peak_mib=rss,
+                warmup=tc,
+                compile_in_timed=c_in,
+                generate=t_gen,
+                lm_steps=lm,
+                rounds=rounds,
+                n_chunks=m.n_chunks,
+                rss_before_fit_mib=None if rss_before is None else rss_before / 1024,
+                peak_fit_mib=None if hwm is None else hwm / 1024,
+                maxrss_mib=rss,
+                stack_mib=v.values.nbytes / 2**20,
                 ok=int(m.counts()["OK"]),
             )
         )
     )
 
 
+def _ints(s: str) -> list[int]:
+    return [int(x) for x in s.split(",") if x.strip()]
+
+
+def _run_point(px, st, chunk, ts, log):
+    commit = _commit()
+    out = subprocess.run(
+        [
+            sys.executable,
+            __file__,
+            "--scaling-point",
+            str(px),
+            str(st),
+            str(chunk),
+            repr(float(ts)),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"scaling point {px} x {st} failed:\n{out.stderr[-3000:]}")
+    d = json.loads(out.stdout.strip().splitlines()[-1])
+    if log:
+        with open(log, "a") as f:
+            f.write(json.dumps({**d, "src_commit": commit}) + "\n")
+    return d
+
+
+def _commit() -> str:
+    """The last commit that touched src/ (the code measured), or "?"."""
+    try:
+        return subprocess.run(
+            ["git", "log", "-1", "--format=%h", "--", "src"],
+            capture_output=True,
+            text=True,
+            cwd=os.path.dirname(os.path.abspath(__file__)),
+        ).stdout.strip()
+    except OSError:
+        return "?"
+
+
+def _print_point(d):
+    px, st = d["pixels"], d["steps"]
+    pk = "-" if d["peak_fit_mib"] is None else f"{d['peak_fit_mib']:.0f}"
+    print(
+        f"| {px} | {st} x {d['time_step']:g} s | {d['chunk']} | {d['seconds']:.2f} | "
+        f"{d['seconds'] / (px * st) * 1e6:.2f} | {d['lm_steps']:.1f} | "
+        f"{d['seconds'] / (px * st * d['lm_steps']) * 1e9:.2f} | {d['compile_in_timed']:.1f} | "
+        f"{d['stack_mib']:.0f} | {pk} | {d['maxrss_mib']:.0f} |",
+        flush=True,
+    )
+
+
+def scaling(a):
+    """The scaling tables: pixels at a.steps x 90 s, then steps over a fixed span."""
+    head = (
+        "| pixels | steps x step | chunk | seconds | us/(pixel*step) | mean LM steps/pixel | "
+        "ns/(pixel*step*LM step) | compile in timed fit s (taken off) | stack MiB | peak RSS of the fit MiB | "
+        "ru_maxrss MiB (generation incl.) |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    )
+    print(f"\nscaling in pixels (fresh process per point; warm time; src/ at {_commit()}):")
+    print(head)
+    for px in _ints(a.scaling_pixels):
+        _print_point(_run_point(px, a.steps, a.scaling_chunk or a.chunk, 90.0, a.log))
+    span = a.span
+    print(
+        f"\nscaling in steps: {a.scaling_step_pixels} pixels, the same {span:g} s of the day "
+        "at a shorter step (fresh process per point):"
+    )
+    print(head)
+    for st in _ints(a.scaling_steps):
+        d = _run_point(a.scaling_step_pixels, st, a.scaling_chunk or a.chunk, span / st, a.log)
+        _print_point(d)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--pixels", type=int, default=256, help="pixels fitted by ours/optimistix")
+    ap.add_argument("--pixels", type=int, default=2560, help="pixels fitted by ours")
     ap.add_argument("--steps", type=int, default=760)
     ap.add_argument("--chunk", type=int, default=256, help="chunk size (ours and optimistix)")
+    ap.add_argument(
+        "--optimistix-pixels", type=int, default=256, help="random pixels for optimistix"
+    )
     ap.add_argument("--scipy-pixels", type=int, default=200, help="random pixels for scipy")
-    ap.add_argument("--numpy-pixels", type=int, default=256, help="pixels for the NumPy LM")
-    ap.add_argument("--no-scaling", action="store_true")
-    ap.add_argument("--scaling-point", nargs=3, type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--numpy-pixels", type=int, default=256, help="random pixels, NumPy LM")
+    ap.add_argument("--no-scaling", action="store_true", help="the ratios only")
+    ap.add_argument("--scaling-only", action="store_true", help="the scaling tables only")
+    ap.add_argument(
+        "--scaling-pixels", default="256,2560,25600,76800", help="pixel counts (760 steps)"
+    )
+    ap.add_argument("--scaling-steps", default="76,240,760,7600", help="step counts")
+    ap.add_argument(
+        "--scaling-step-pixels", type=int, default=2560, help="pixels for the step scaling"
+    )
+    ap.add_argument("--scaling-chunk", type=int, default=0, help="chunk (default --chunk)")
+    ap.add_argument(
+        "--span", type=float, default=68400.0, help="span of the step scaling [s] (19 h)"
+    )
+    ap.add_argument("--log", default=None, help="append each scaling point (JSON) here")
+    ap.add_argument("--scaling-point", nargs=4, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.scaling_point:
-        return scaling_point(*a.scaling_point)
+        px, st, ch, ts = a.scaling_point
+        return scaling_point(int(px), int(st), int(ch), float(ts))
     _setup()
     import jax
 
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs "
-        f"(shared), {platform.system()}; jax {jax.__version__} on {jax.devices()[0].platform}"
+        f"(shared), {platform.system()}; jax {jax.__version__} on {jax.devices()[0].platform}; "
+        f"load average at start {os.getloadavg()[0]:.2f}; src/ at commit {_commit()}",
+        flush=True,
     )
+    if not a.scaling_only:
+        ratios(a)
+    if not a.no_scaling:
+        scaling(a)
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+
+
+def ratios(a):
     v, params = make(a.pixels, a.steps)
     npix = a.pixels
-    print(f"workload measured: {npix} pixels x {a.steps} steps of 90 s, chunk {a.chunk}")
-    m, t_ours, tc_ours, _ = run_ours(v, params, a.chunk)
     print(
-        f"ours: {t_ours:.2f} s warm ({t_ours / npix * 1e3:.2f} ms/pixel), compile {tc_ours:.1f} s, "
-        f"{m.counts()}"
+        f"workload measured: {npix} pixels {layout(npix)} x {a.steps} steps of 90 s, "
+        f"chunk {a.chunk}",
+        flush=True,
     )
-    idx_all = np.arange(npix)
-    ox, t_ox, tc_ox = run_optimistix(v, params, a.chunk, idx_all)
+    m, t_ours, tc_ours, c_in, lm, _ = run_ours(v, params, a.chunk)
     print(
-        f"optimistix: {t_ox:.2f} s warm ({t_ox / npix * 1e3:.2f} ms/pixel), compile {tc_ox:.1f} s"
+        f"ours: {t_ours:.2f} s warm ({t_ours / npix * 1e3:.2f} ms/pixel; {c_in:.1f} s of "
+        f"compilation inside the timed fit taken off), warm-up fit {tc_ours:.1f} s, mean LM "
+        f"steps/pixel {lm:.1f}, {m.counts()}",
+        flush=True,
     )
     rng = np.random.default_rng(0)
-    idx_sp = np.sort(rng.choice(npix, size=min(a.scipy_pixels, npix), replace=False))
+
+    def sample(k):
+        return np.sort(rng.choice(npix, size=min(k, npix), replace=False))
+
+    idx_ox = sample(a.optimistix_pixels)
+    ox, t_ox, tc_ox = run_optimistix(v, params, a.chunk, idx_ox)
+    print(
+        f"optimistix: {t_ox:.2f} s warm for {idx_ox.size} random pixels "
+        f"({t_ox / idx_ox.size * 1e3:.2f} ms/pixel), compile {tc_ox:.1f} s",
+        flush=True,
+    )
+    idx_sp = sample(a.scipy_pixels)
     sp, t_sp, nfev = run_scipy(v, params, idx_sp)
     print(
         f"scipy trf: {t_sp:.2f} s for {idx_sp.size} random pixels "
         f"({t_sp / idx_sp.size * 1e3:.1f} ms/pixel, nfev {nfev / idx_sp.size:.0f}/pixel "
-        "not counting the 2-point Jacobian's 4 evaluations per iteration)"
+        "not counting the 2-point Jacobian's 4 evaluations per iteration)",
+        flush=True,
     )
-    idx_np = np.arange(min(a.numpy_pixels, npix))
+    idx_np = sample(a.numpy_pixels)
     nv, t_np = run_numpy_vectorised(v, params, idx_np)
-    print(f"numpy vectorised LM: {t_np:.2f} s for {idx_np.size} pixels")
+    print(f"numpy vectorised LM: {t_np:.2f} s for {idx_np.size} random pixels", flush=True)
     per = {
-        "ours": t_ours / npix,
-        "optimistix": t_ox / npix,
-        "scipy": t_sp / idx_sp.size,
-        "numpy": t_np / idx_np.size,
+        "ours": (t_ours / npix, npix),
+        "optimistix": (t_ox / idx_ox.size, idx_ox.size),
+        "scipy": (t_sp / idx_sp.size, idx_sp.size),
+        "numpy": (t_np / idx_np.size, idx_np.size),
     }
-    agree_ox = agreement(m.values, m.stderr, ox, idx_all)
-    agree_sp = agreement(m.values, m.stderr, sp, idx_sp)
-    agree_np = agreement(m.values, m.stderr, nv, idx_np)
+    agree = {
+        "ours": float("nan"),
+        "optimistix": agreement(m.values, m.stderr, ox, idx_ox),
+        "scipy": agreement(m.values, m.stderr, sp, idx_sp),
+        "numpy": agreement(m.values, m.stderr, nv, idx_np),
+    }
     full = 320 * 240
     print(
-        "\n| method | s/pixel | full 320x240 video (extrapolated) | ours faster by | pixels agreeing |"
+        "\n| method | pixels timed | s/pixel | full 320x240 video (extrapolated) | "
+        "ours faster by | pixels agreeing |"
     )
-    print("|---|---|---|---|---|")
-    rows = (("ours", 1.0), ("optimistix", agree_ox), ("scipy", agree_sp), ("numpy", agree_np))
-    for k, agree in rows:
+    print("|---|---|---|---|---|---|")
+    for k in per:
+        t, n = per[k]
         print(
-            f"| {k} | {per[k] * 1e3:.2f} ms | {per[k] * full / 60:.1f} min | "
-            f"{per[k] / per['ours']:.1f}x | {agree * 100:.1f} % |"
+            f"| {k} | {n} | {t * 1e3:.2f} ms | {t * full / 60:.1f} min | "
+            f"{t / per['ours'][0]:.1f}x | {agree[k] * 100:.1f} % |"
         )
-    if not a.no_scaling:
-        print("\nscaling of ours (fresh process per point; warm time, peak RSS):")
-        print("| pixels | steps | seconds | us/(pixel*step) | peak RSS MiB |")
-        print("|---|---|---|---|---|")
-        pts = [
-            (a.chunk, a.steps),
-            (4 * a.chunk, a.steps),
-            (10 * a.chunk, a.steps),
-            (a.chunk, a.steps // 10),
-        ]
-        for px, st in pts:
-            out = (
-                subprocess.run(
-                    [sys.executable, __file__, "--scaling-point", str(px), str(st), str(a.chunk)],
-                    capture_output=True,
-                    text=True,
-                    check=True,
-                )
-                .stdout.strip()
-                .splitlines()[-1]
-            )
-            d = json.loads(out)
-            print(
-                f"| {px} | {st} | {d['seconds']:.2f} | "
-                f"{d['seconds'] / (px * st) * 1e6:.2f} | {d['peak_mib']:.0f} |"
-            )
 
 
 if __name__ == "__main__":
