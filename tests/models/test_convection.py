@@ -257,3 +257,19 @@ def test_bad_input():
         cv.air_properties(300.0, variant="ideal")
     with pytest.raises(ValueError, match="characteristic_length must be positive"):
         cv.reynolds_number(1.0, 0.0, 1.5e-5)
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_sixth_root_to_rounding_and_its_derivative(dtype):
+    """The exp/log-free q^(1/6) of eq. 16's free term against extended-precision NumPy."""
+    lo, hi = (-300, 300) if dtype == "float64" else (-35, 35)
+    q = np.logspace(lo, hi, 20001).astype(dtype)
+    exact = q.astype(np.longdouble) ** (np.longdouble(1) / 6)
+    got = np.asarray(cv._sixth_root(jnp.asarray(q))).astype(np.longdouble)
+    assert float(np.max(np.abs(got / exact - 1))) <= 2.5 * np.finfo(dtype).eps
+    edge = np.asarray(cv._sixth_root(jnp.asarray([0.0, np.inf, np.nan], dtype=dtype)))
+    assert edge[0] == 0.0 and np.isposinf(edge[1]) and np.isnan(edge[2])
+    # d q^(1/6)/dq = q^(-5/6)/6, worked by hand, under jit and vmap
+    x = jnp.asarray([0.01, 1.7, 250.0], dtype=dtype)
+    d = jax.jit(jax.vmap(jax.grad(cv._sixth_root)))(x)
+    np.testing.assert_allclose(d, np.asarray(x, np.float64) ** (-5 / 6) / 6, rtol=4e-7)

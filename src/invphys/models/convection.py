@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import scipy.constants as _sc
 from jaxtyping import Array, ArrayLike, Float
@@ -983,12 +984,45 @@ def heat_transfer_coefficient_simple(
 def _simple_free(temperature_difference, floor):
     """Free part of eq. 16, 1.7 (ΔT² + ε²)^{1/6} [W m⁻² K⁻¹].
 
-    Written as exp(log(q)/6): its derivative reuses the value (y/(6q) dq) instead of a
-    second power, and XLA's CPU exp/log are cheaper than its pow or cbrt. This term sits
-    inside every Newton iteration of the energy balance (``benchmarks/bench_mcmc.py``).
+    Evaluated by :func:`_sixth_root` (no power, exp or log): this term sits inside every
+    Newton iteration of the energy balance.
     """
     q = temperature_difference**2 + floor**2
-    return 1.7 * jnp.exp(jnp.log(q) / 6.0)
+    return 1.7 * _sixth_root(q)
+
+
+@jax.custom_jvp
+def _sixth_root(q):
+    """q^(1/6) for q ≥ 0 without exp or log; relative error ≤ 2.1 ε in float64 and float32.
+
+    √q (one hardware instruction), then its cube root: Kahan's exponent-bits estimate
+    (bit pattern ÷ 3 plus a magic constant, a few per cent off) refined by Halley's cubically
+    convergent iteration y ← y (y³ + 2s)/(2y³ + s), three times in float64 and twice in
+    float32. On XLA's CPU backend this is about 20 % faster per Newton iteration of the
+    energy balance than exp(log q / 6) and several times faster than ``q ** (1/6)`` or
+    ``cbrt`` (``benchmarks/bench_mcmc.py``). The derivative is defined analytically,
+    d(q^⅙) = q^⅙ dq / (6q), so autodiff never differentiates the iteration.
+    """
+    s = jnp.sqrt(q)
+    if s.dtype == jnp.float32:
+        bits = jax.lax.bitcast_convert_type(s, jnp.int32)
+        y = jax.lax.bitcast_convert_type(bits // 3 + 709921077, jnp.float32)
+        n = 2
+    else:
+        bits = jax.lax.bitcast_convert_type(s, jnp.int64)
+        y = jax.lax.bitcast_convert_type(bits // 3 + 0x2A9F7893782DA1CE, jnp.float64)
+        n = 3
+    for _ in range(n):  # a fixed, unrolled count (not a loop over array values)
+        y3 = y * y * y
+        y = y * (y3 + 2.0 * s) / (2.0 * y3 + s)
+    return jnp.where((s == 0) | jnp.isinf(s), s, y)
+
+
+@_sixth_root.defjvp
+def _sixth_root_jvp(primals, tangents):
+    (q,), (dq,) = primals, tangents
+    y = _sixth_root(q)
+    return y, y * dq / (6.0 * q)
 
 
 def _simple_forced(wind_speed, characteristic_length, floor):
