@@ -257,3 +257,20 @@ def test_run_without_wind_is_a_clear_error(tmp_path):
 def test_bad_wind_speed(tmp_path, value, match):
     with pytest.raises(InputError, match=match):
         load_run(_run(tmp_path, f"wind_speed = {value}"))
+
+
+def test_example_payerne_loads():
+    run = load_run(ROOT / "examples" / "payerne-bsrn" / "run.toml")
+    assert run.n_steps == 288  # 2016-06-23 at 5-min steps
+    assert run.time[0] == pd.Timestamp("2016-06-23 00:00", tz="UTC")
+    assert run.model.latent_heat and run.model.wind_speed == 0.0
+    assert {s.name for s in run.sensors} == {"lwu", "swu"}
+    assert "moisture_availability" in run.surfaces[0].params
+    assert not any("differs from the BSRN file's station" in w for w in run.warnings)
+
+
+def test_site_far_from_the_station_is_a_warning(tmp_path):
+    p = _run(tmp_path, "wind_speed = 1.0")
+    p.write_text(p.read_text().replace("latitude = 46.815", "latitude = 47.5"))
+    run = load_run(p)
+    assert any("differs from the BSRN file's station Payerne" in w for w in run.warnings)
