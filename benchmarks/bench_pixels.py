@@ -1,8 +1,8 @@
 """Benchmark: per-pixel fits of a thermal video (issue 9). Run on demand, not a test.
 
-    python benchmarks/bench_pixels.py                # everything below (~45 min on 2 cores)
-    python benchmarks/bench_pixels.py --no-scaling   # the ratios in one run (~15 min)
-    python benchmarks/bench_pixels.py --scaling-only # the scaling tables (~30 min)
+    python benchmarks/bench_pixels.py                # everything below (~30 min on 2 cores)
+    python benchmarks/bench_pixels.py --no-scaling   # the ratios in one run (~17 min)
+    python benchmarks/bench_pixels.py --scaling-only # the scaling tables (~12 min)
     python benchmarks/bench_pixels.py --scaling-only --scaling-pixels 76800 --scaling-steps ""
                                                      # the full 320 x 240 x 760 video only
     python benchmarks/bench_pixels.py --scaling-only --steps 76 --scaling-pixels 2560 \
@@ -488,7 +488,7 @@ def _commit() -> str:
             ["git", "log", "-1", "--format=%h", "--", "src"],
             capture_output=True,
             text=True,
-            cwd=os.path.dirname(os.path.abspath(__file__)),
+            cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
         ).stdout.strip()
     except OSError:
         return "?"
