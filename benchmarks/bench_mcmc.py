@@ -35,6 +35,9 @@ import platform
 import sys
 import time
 
+if "--cpu" in sys.argv:  # pin before JAX starts its threads
+    os.sched_setaffinity(0, {int(sys.argv[sys.argv.index("--cpu") + 1])})
+
 if "--xla-legacy-runtime" in sys.argv:  # must be set before JAX initialises its CPU backend
     os.environ["XLA_FLAGS"] = (
         os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_thunk_runtime=false"
@@ -285,8 +288,10 @@ def machine():
     except OSError:
         pass
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     return (
-        f"{cpu}, {os.cpu_count()} logical CPUs (load {load:.1f}), Python "
+        f"{cpu}, {os.cpu_count()} logical CPUs (load {load:.1f}; this process on cores "
+        f"{cores}), Python "
         f"{platform.python_version()}, jax {jax.__version__} on {jax.devices()[0].platform}, "
         f"numpy {np.__version__}, emcee {emcee.__version__}"
     )
@@ -311,6 +316,12 @@ def main(argv=None):
         help="XLA_FLAGS=--xla_cpu_use_thunk_runtime=false (faster small while-loops on CPU)",
     )
     ap.add_argument("--nuts-samples", type=int, default=250)
+    ap.add_argument(
+        "--cpu",
+        type=int,
+        default=None,
+        help="pin the whole benchmark (every back-end) to this one CPU core",
+    )
     a = ap.parse_args(argv)
     if a.quick:
         a.steps, a.numpy_steps, a.nuts_warmup, a.nuts_samples, a.rounds = 400, 2, 100, 100, 2
