@@ -150,8 +150,10 @@ def _client(scheduler: str | None, workers: int | None):
     if scheduler:
         return Client(scheduler), None
     n = workers or os.cpu_count() or 1
+    # ":0": the dashboard on a free port. (None means the default :8787 when bokeh is
+    # installed, and a second cluster on the machine then warns that the port is taken.)
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
     )
     return Client(cluster), cluster
 
