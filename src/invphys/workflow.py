@@ -12,8 +12,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import sys
 from collections.abc import Mapping
 from pathlib import Path
+from time import perf_counter
 from typing import Any
 
 import numpy as np
@@ -193,6 +195,12 @@ def _model_description(run) -> dict:
     }
 
 
+def _stage(progress: bool, message: str) -> None:
+    """One line on stderr for a long stage without a progress bar (``progress=True``)."""
+    if progress:
+        print(f"invphys: {message}", file=sys.stderr, flush=True)
+
+
 def _posterior_predictive(problem, post, n_draws: int, seed: int) -> dict[str, np.ndarray]:
     """5–95 % posterior-predictive band of each sensor (model draws + AR(1) noise)."""
     import jax
@@ -280,8 +288,21 @@ def fit_run(
         p.prior is not None and type(p.prior).__name__ != "Uniform"
         for p in problem.physical_params.values()
     )
+    n_free = sum(1 for p in problem.physical_params.values() if not p.fixed)
+    _stage(
+        progress,
+        f"least squares: {n_free} free parameters, {problem.n_data} observations "
+        f"({', '.join(o.name for o in problem.observations)}), at most "
+        f"{run.fit.max_steps} steps (compiling the model first)...",
+    )
+    t_ls = perf_counter()
     pf = fit_problem(problem, use_priors=use_priors, max_steps=run.fit.max_steps)
     fit = pf.result
+    _stage(
+        progress,
+        f"least squares: {'converged' if fit.converged else 'DID NOT CONVERGE'} in "
+        f"{perf_counter() - t_ls:.1f} s",
+    )
     problem = pf.problem
     do_mcmc = run.mcmc.enabled if mcmc is None else mcmc
     post = None
@@ -437,6 +458,8 @@ def fit_run(
         from .fit._fusion import sensor_contributions
 
         groups = {rs.name: list(rs.channel_names) for rs in getattr(run, "rgb_sensors", ())}
+        _stage(progress, f"fusion: fitting each of the {n_instruments} sensors alone...")
+        t_fu = perf_counter()
         rep = sensor_contributions(
             problem,
             fused=pf,
@@ -445,6 +468,7 @@ def fit_run(
             max_steps=run.fit.max_steps,
             groups=groups or None,
         )
+        _stage(progress, f"fusion: done in {perf_counter() - t_fu:.1f} s")
         result["identifiability"]["fusion"] = rep.table()
         result["identifiability"]["statements"].extend(rep.statements())
     if post is not None and not post.converged:
