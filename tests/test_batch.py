@@ -80,43 +80,7 @@ def test_cli_batch_without_runs_exits_2(tmp_path, capsys):
     assert "give run files" in err and "Traceback" not in err
 
 
-VIDEO_RUN = """
-[site]
-latitude = 37.70
-longitude = -105.92
-elevation = 2317.0
-timezone = "UTC"
-
-[logs.surfrad]
-format = "surfrad"
-
-[model]
-conduction = "interior_node"
-time_step = "10min"
-
-[[surfaces]]
-name = "wall"
-material = "concrete"
-thickness = 0.05
-
-[surfaces.parameters.albedo]
-value = 0.25
-[surfaces.parameters.emissivity]
-value = 0.9
-lower = 0.5
-upper = 1.0
-[surfaces.parameters.r_value]
-value = 0.3
-[surfaces.parameters.interior_temperature_initial]
-value = 267.0
-
-[[sensors]]
-name = "camera"
-kind = "surface_temperature"
-video = "stack.nc"
-unit = "degC"
-saturation = 60.0
-"""
+VIDEO_RUN = (Path(__file__).parent / "data" / "video_run.toml").read_text().format(video="stack.nc")
 
 
 @pytest.mark.slow

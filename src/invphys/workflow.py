@@ -291,7 +291,8 @@ def fit_run(
     n_free = sum(1 for p in problem.physical_params.values() if not p.fixed)
     _stage(
         progress,
-        f"least squares: {n_free} free parameters, {problem.n_data} observations "
+        f"least squares: {n_free} free physical parameters (and the noise model's), "
+        f"{problem.n_data} observations "
         f"({', '.join(o.name for o in problem.observations)}), at most "
         f"{run.fit.max_steps} steps (compiling the model first)...",
     )

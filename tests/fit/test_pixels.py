@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -177,43 +179,8 @@ def test_bad_arguments():
 
 
 # ------------------------------------------------------------------------------ run files
-RUN_TOML = """
-[site]
-latitude = 37.70
-longitude = -105.92
-elevation = 2317.0
-timezone = "UTC"
-
-[logs.surfrad]
-format = "surfrad"
-
-[model]
-conduction = "interior_node"
-time_step = "10min"
-
-[[surfaces]]
-name = "wall"
-material = "concrete"
-thickness = 0.05
-
-[surfaces.parameters.albedo]
-value = 0.25
-[surfaces.parameters.emissivity]
-value = 0.9
-lower = 0.5
-upper = 1.0
-[surfaces.parameters.r_value]
-value = 0.3
-[surfaces.parameters.interior_temperature_initial]
-value = 267.0
-
-[[sensors]]
-name = "camera"
-kind = "surface_temperature"
-video = "{video}"
-unit = "degC"
-saturation = 60.0
-"""
+# the run-file text both the pixel and the batch tests use ({video}: the stack file name)
+RUN_TOML = (Path(__file__).parents[1] / "data" / "video_run.toml").read_text()
 
 
 @pytest.fixture(scope="module")
