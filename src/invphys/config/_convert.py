@@ -18,11 +18,17 @@ import json
 import math
 import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar, overload
 
-from ..internal._errors import MissingFileError, PhysicalRangeError, RunFileError, did_you_mean
+from ..internal._errors import (
+    InputError,
+    MissingFileError,
+    PhysicalRangeError,
+    RunFileError,
+    did_you_mean,
+)
 
 __all__ = [
     "REQUIRED",
@@ -121,7 +127,9 @@ class _Ctx:
                 return i
         return None
 
-    def error(self, cls=RunFileError, *, block=None, keyname=None, **kw):
+    def error(
+        self, cls: type[InputError] = RunFileError, *, block=None, keyname=None, **kw
+    ) -> InputError:
         return cls(file=self.label, line=self.line_of(block, keyname), **kw)
 
 
@@ -141,7 +149,14 @@ class _Table:
         k = f"{self.prefix}{key}"
         return f"{self.header} {k}" if self.header else k
 
-    def err(self, key: str | None, *, value=_REQUIRED, cls=RunFileError, **kw):
+    def err(
+        self,
+        key: str | None,
+        *,
+        value: Any = _REQUIRED,
+        cls: type[InputError] = RunFileError,
+        **kw: Any,
+    ) -> InputError:
         where = self.where(key) if key is not None else self.header
         if value is not _REQUIRED:
             where = f"{where} = {_toml_repr(value)}"
@@ -151,7 +166,12 @@ class _Table:
     def has(self, key: str) -> bool:
         return key in self.data
 
-    def take(self, key: str, typ: str, default=_REQUIRED, choices=None):
+    def take(
+        self, key: str, typ: str, default: Any = _REQUIRED, choices: Collection[str] | None = None
+    ) -> Any:
+        """The value of ``key``, checked to be of TOML type ``typ`` (a ``"number"`` as a
+        finite float) and one of ``choices``; ``default`` when absent (an error if required).
+        Typed ``Any``: what it returns depends on ``typ``."""
         self.allowed.append(key)
         if key not in self.data:
             if default is _REQUIRED:
@@ -189,6 +209,10 @@ class _Table:
             )
         return v
 
+    @overload
+    def table(self, key: str, required: Literal[True]) -> _Table: ...
+    @overload
+    def table(self, key: str, required: bool = False) -> _Table | None: ...
     def table(self, key: str, required: bool = False) -> _Table | None:
         self.allowed.append(key)
         if key not in self.data:

@@ -10,6 +10,7 @@ import dataclasses
 import json
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any, NoReturn
 
 import pandas as pd
 
@@ -35,7 +36,7 @@ RGB_CHANNELS = ("r", "g", "b")
 class _FrozenDict(dict):
     """A dict that refuses changes (still a dict, so ``json.dumps`` writes it)."""
 
-    def _refuse(self, *a, **k):
+    def _refuse(self: Any, *a: Any, **k: Any) -> NoReturn:  # self: Any fits each overload
         raise TypeError("Run settings are immutable")
 
     __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _refuse
@@ -207,4 +208,5 @@ class RGBSensor:
     @property
     def channel_names(self) -> tuple[str, str, str]:
         """Observation names of the three channels (``<name>_r``, ``_g``, ``_b``)."""
-        return tuple(f"{self.name}_{c}" for c in RGB_CHANNELS)
+        r, g, b = RGB_CHANNELS
+        return (f"{self.name}_{r}", f"{self.name}_{g}", f"{self.name}_{b}")

@@ -18,8 +18,6 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-import pandas as pd
-
 from ..fit._params import LogNormal, Normal, Param, TruncatedNormal, Uniform
 from ..internal._errors import InputError, MissingFileError, PhysicalRangeError, did_you_mean
 from ..internal._logspec import ColumnRequest, parse_timezone
@@ -69,6 +67,7 @@ from ._schema import (
     SurfaceSpec,
     VideoSensorSpec,
     _name_is_identifier,
+    as_timedelta,
     model_times,
 )
 
@@ -386,8 +385,8 @@ def _read_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
     t = _section(ctx, root, "model")
     mapped = {q for spec in logs.values() for q in spec.columns}
     s = convert(t, ModelSpec, {"mapped": mapped, "site_tz": site_tz})
-    step = pd.Timedelta(s.time_step)
-    max_gap = int(pd.Timedelta(s.max_gap) // step) if isinstance(s.max_gap, str) else s.max_gap
+    step = as_timedelta(s.time_step)
+    max_gap = int(as_timedelta(s.max_gap) // step) if isinstance(s.max_gap, str) else s.max_gap
     start, end = model_times(dataclasses.asdict(s), site_tz)
     required = _required_drivers(ctx, s, mapped)
     opts = ModelOptions(

@@ -131,9 +131,17 @@ def read_duration(t: _Table, name: str, default: str) -> str:
             expected='a duration such as "2min", "90s" or "1h"',
             found=_toml_repr(raw),
         ) from None
-    if td <= pd.Timedelta(0):
+    if not isinstance(td, pd.Timedelta) or td <= pd.Timedelta(0):  # "NaT" parses to NaT
         raise t.err(name, value=raw, expected="a positive duration", found=_toml_repr(raw))
     return raw
+
+
+def as_timedelta(text: str) -> pd.Timedelta:
+    """A duration string that :func:`read_duration` accepted, as a :class:`pandas.Timedelta`."""
+    td = pd.Timedelta(text)
+    if not isinstance(td, pd.Timedelta):  # NaT, which read_duration rejects
+        raise ValueError(f"not a duration: {text!r}")
+    return td
 
 
 def _read_convection_scale(t: _Table, name: str, default: float) -> float | str:
