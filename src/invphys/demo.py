@@ -14,7 +14,6 @@ variants fitted (least squares, exact AR(1) likelihood, AIC/BIC).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from importlib import resources
@@ -103,41 +102,11 @@ def _ls_summary(problem, pf, noise: str) -> dict:
     }
 
 
-def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int = 0) -> int:
-    """Run the demo and write its result folder to ``out``; returns the exit status."""
-    from .build import build_problem, load_run
-    from .fit._problem import fit_problem
-    from .io._atomic import atomic_write_text
-    from .report import render_report
-    from .workflow import fit_run
-
-    t0 = time.perf_counter()
-    out = Path(out)
-    run = load_run(_demo_path())
-    if not quiet:
-        print(
-            f"invphys demo: SURFRAD Alamosa 2016-01-01, {run.n_steps} steps of "
-            f"{run.model.time_step_seconds / 60:g} min; fitting uw_ir (upwelling longwave)"
-        )
-    # variants first (least squares), then the main fit with the posterior
+def _demo_sections(fitted: dict, fit, variant_stats: list, t0: float) -> dict:
+    """The demo's own ``result.json`` sections: the variants table and the validation."""
+    variant_stats = list(variant_stats)
     rows = []
-    variant_stats = []
-    for label, vrun, noise in _variant_runs(run):
-        prob = build_problem(vrun)
-        if noise == "white":
-            prob = type(prob)(
-                prob.predict,
-                prob.physical_params,
-                [dataclasses.replace(o, noise="white") for o in prob.observations],
-                scene=prob.scene,
-            )
-        pf = fit_problem(prob, rounds=0 if noise == "white" else 1, use_priors=True)
-        s = _ls_summary(prob, pf, noise)
-        variant_stats.append((label, s))
-    outcome = fit_run(
-        run, out, seed=seed, progress=not quiet, title="invphys demo: SURFRAD Alamosa, 2016-01-01"
-    )
-    main = _ls_summary(outcome.fit.problem, outcome.fit, "ar1")
+    main = _ls_summary(fit.problem, fit, "ar1")
     variant_stats.insert(0, ("THIS FIT: interior node (R, C), flat plate × scale, AR(1)", main))
     best_aic = min(s["aic"] for _, s in variant_stats)
     for label, s in variant_stats:
@@ -153,7 +122,7 @@ def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int
                 "yes" if s["converged"] else "no",
             ]
         )
-    result = dict(outcome.result)
+    result = {}
     result["variants"] = {
         "header": [
             "model variant",
@@ -171,10 +140,10 @@ def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int
         "with the noise parameters estimated from its residuals.",
     }
     a_meas, n_meas = measured_albedo()
-    p = result["parameters"]["albedo"]
+    p = fitted["parameters"]["albedo"]
     lo, hi = p["ci90"] if p.get("ci90") else (float("nan"), float("nan"))
     covers = bool(lo <= a_meas <= hi)
-    src = "posterior" if result.get("mcmc") else "Laplace"
+    src = "posterior" if fitted.get("mcmc") else "Laplace"
     statement = (
         f"Thermally inferred albedo {p['value']:.3f}, 90 % {src} interval "
         f"[{lo:.3f}, {hi:.3f}] (width {hi - lo:.3f}). The radiometers measured "
@@ -219,9 +188,47 @@ def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int
         },
     }
     result["demo_seconds"] = round(time.perf_counter() - t0, 1)
-    text = json.dumps(result, indent=2)
-    atomic_write_text(out / "result.json", text + "\n")
-    render_report(out, result=result)
+    return result
+
+
+def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int = 0) -> int:
+    """Run the demo and write its result folder to ``out``; returns the exit status."""
+    from .build import build_problem, load_run
+    from .fit._problem import fit_problem
+    from .workflow import fit_run
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    run = load_run(_demo_path())
+    if not quiet:
+        print(
+            f"invphys demo: SURFRAD Alamosa 2016-01-01, {run.n_steps} steps of "
+            f"{run.model.time_step_seconds / 60:g} min; fitting uw_ir (upwelling longwave)"
+        )
+    # variants first (least squares), then the main fit with the posterior
+    variant_stats = []
+    for label, vrun, noise in _variant_runs(run):
+        prob = build_problem(vrun)
+        if noise == "white":
+            prob = type(prob)(
+                prob.predict,
+                prob.physical_params,
+                [dataclasses.replace(o, noise="white") for o in prob.observations],
+                scene=prob.scene,
+            )
+        pf = fit_problem(prob, rounds=0 if noise == "white" else 1, use_priors=True)
+        s = _ls_summary(prob, pf, noise)
+        variant_stats.append((label, s))
+    outcome = fit_run(
+        run,
+        out,
+        seed=seed,
+        progress=not quiet,
+        title="invphys demo: SURFRAD Alamosa, 2016-01-01",
+        extra=lambda result, fit: _demo_sections(result, fit, variant_stats, t0),
+    )
+    result = outcome.result
+    statement = result["validation"]["statement"]
     if not quiet:
         from .report import format_summary
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from time import perf_counter
 from typing import Any
@@ -67,7 +67,7 @@ def fit_run(
     mcmc: bool | None = None,
     seed: int | None = None,
     progress: bool = True,
-    extra: Mapping[str, Any] | None = None,
+    extra: Mapping[str, Any] | Callable[[dict, Any], Mapping[str, Any]] | None = None,
     title: str | None = None,
     fusion: bool | None = None,
 ) -> FitOutcome:
@@ -86,7 +86,11 @@ def fit_run(
     progress
         Show progress bars.
     extra
-        Extra top-level keys for ``result.json`` (e.g. ``validation``, ``variants``).
+        Extra top-level keys for ``result.json`` (e.g. ``validation``, ``variants``), or a
+        function ``extra(result, best_fit)`` returning them, called with the finished
+        ``result.json`` content and the :class:`~invphys.fit.ProblemFit` just before the
+        files are written (the demo adds its validation this way; ``result.json`` is
+        written once).
     title
         Report title.
     fusion
@@ -125,6 +129,8 @@ def fit_run(
         _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress)
     if post is not None and not post.converged:
         result["warnings"].append("the posterior sample did not converge: " + post.verdict)
+    if callable(extra):
+        extra = extra(result, pf)
     if extra:
         result.update(extra)
     _write_series(out, series)
@@ -174,20 +180,23 @@ def _posterior(run, problem, pf, out: Path, seed: int | None, progress: bool):
 
         return sample_nuts(problem, pf.values, **nuts_settings(s, seed))  # no chain.h5
     from .fit._sample import sample
+    from .io._chain import ChainFile
+    from .report._progress import progress_bar
 
-    return sample(
-        problem,
-        pf.values,
-        walkers=s.walkers,
-        steps=s.steps,
-        ensembles=s.ensembles,
-        burn=s.burn,
-        thin=s.thin,
-        seed=s.seed if seed is None else seed,
-        chain_path=out / "chain.h5",
-        progress=progress,
-        moves=s.moves,
-    )
+    with progress_bar("invphys.fit.sample", disable=not progress) as bar:
+        return sample(
+            problem,
+            pf.values,
+            walkers=s.walkers,
+            steps=s.steps,
+            ensembles=s.ensembles,
+            burn=s.burn,
+            thin=s.thin,
+            seed=s.seed if seed is None else seed,
+            backend=ChainFile(out / "chain.h5"),
+            progress=bar,
+            moves=s.moves,
+        )
 
 
 def _figure(path: str, caption: str) -> dict[str, str]:

@@ -18,6 +18,8 @@ from invphys.fit._sample import (
     initial_positions,
     sample,
 )
+from invphys.io import ChainFile
+from invphys.report import progress_bar
 
 # --- the analytic posterior ---------------------------------------------------------------
 # Likelihood N(MU, COV) in (a, b, c) with flat priors. a is unbounded, b has both bounds
@@ -134,7 +136,7 @@ def test_log_prob_compiles_once(tmp_path):
         walkers=8,
         steps=300,
         checkpoint_every=50,
-        chain_path=tmp_path / "c.h5",
+        backend=ChainFile(tmp_path / "c.h5"),
         progress=False,
     )
     assert r.chain.shape[0] == 300
@@ -467,15 +469,18 @@ def test_with_invphys_problem_and_least_squares_result():
     assert "sigma_y" in r.values and r.values["sigma_y"] == sigma  # fixed noise parameter
 
 
-def test_progress_bar_runs(capsys):
-    r = sample(
-        log_like,
-        {"a": 0.8, "b": 2.2, "c": 4.1},
-        params=PARAMS,
-        walkers=8,
-        steps=20,
-        burn=0,
-        progress=True,
-    )
+def test_progress_is_reported_through_the_callback(capsys):
+    start = {"a": 0.8, "b": 2.2, "c": 4.1}
+    kw = dict(params=PARAMS, walkers=8, steps=20, burn=0)
+    seen = []
+    r = sample(log_like, start, progress=lambda done, total: seen.append((done, total)), **kw)
     assert r.chain.shape[0] == 20
-    assert "invphys.fit.sample" in capsys.readouterr().err
+    assert seen == [(i, 20) for i in range(21)]
+    assert capsys.readouterr().err == ""  # fit itself prints nothing
+    with progress_bar("invphys.fit.sample") as bar:
+        sample(log_like, start, progress=bar, **kw)
+    err = capsys.readouterr().err
+    assert "invphys.fit.sample" in err and "20/20" in err
+    with pytest.warns(FutureWarning, match="draws no progress bar"):
+        sample(log_like, start, progress=True, **kw)
+    assert capsys.readouterr().err == ""

@@ -34,7 +34,10 @@ from ._problem import fit_problem as fit_problem
 from ._profile import ProfileLikelihood as ProfileLikelihood
 from ._profile import profile_likelihood as profile_likelihood
 from ._results import LeastSquaresResult as LeastSquaresResult
-from ._sample import ChainFileError as ChainFileError
+from ._chain import ChainFileError as ChainFileError
+from ._chain import ChainStore as ChainStore
+from ._chain import Checkpoint as Checkpoint
+from ._chain import MemoryChain as MemoryChain
 from ._sample import EnsembleDEMove as EnsembleDEMove
 from ._sample import EnsembleStretchMove as EnsembleStretchMove
 from ._sample import SampleResult as SampleResult
@@ -45,6 +48,9 @@ __all__ = [
     "BatchResult",
     "BatchStatus",
     "ChainFileError",
+    "ChainStore",
+    "Checkpoint",
+    "MemoryChain",
     "Diagnostics",
     "EnsembleDEMove",
     "EnsembleStretchMove",

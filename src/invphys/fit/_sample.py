@@ -15,25 +15,25 @@ Design
   inside each ensemble. No ensemble ever reads another's positions, so the ensembles are
   independent chains that share only the random-number stream (the draws consumed do not
   depend on any position), and R-hat compares them (:mod:`invphys.fit._diagnostics`).
-- **Checkpoints.** With ``chain_path`` the chain goes to an :class:`emcee.backends.HDFBackend`
-  file, written in one flush every ``checkpoint_every`` steps; each flush ends by writing the
-  *complete checkpoint* marker: the number of finished steps, the random state at that step,
-  a SHA-256 of the rows just written and of the sampler settings. A later call with the same
-  ``chain_path`` checks the file and continues from the last complete checkpoint with the
-  stored random state, so an interrupted and resumed run is the same chain, bit for bit, as
-  an uninterrupted run with the same seed. Damaged files and files written with other
-  settings raise :class:`ChainFileError`.
+- **Checkpoints, no files.** The chain goes to a chain store (:mod:`invphys.fit._chain`): an
+  emcee backend with checkpoints every ``checkpoint_every`` steps (the number of finished
+  steps, the random state at that step and the sampler settings). The caller chooses it: in
+  memory by default, :class:`~invphys.fit.MemoryChain` to continue after an exception,
+  :class:`invphys.io.ChainFile` (HDF5) to continue after a kill. A store that already holds
+  a chain is checked and continued from its last complete checkpoint with the stored random
+  state, so an interrupted and resumed run is the same chain, bit for bit, as an
+  uninterrupted run with the same seed; one drawn with other settings raises
+  :class:`ChainFileError`. Progress goes to a ``progress(done, total)`` callback: this
+  module reads, writes and prints nothing.
 """
 
 from __future__ import annotations
 
 import collections
 import dataclasses
-import hashlib
 import inspect
 import json
 import math
-import os
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -44,16 +44,13 @@ import numpy as np
 from emcee.moves import StretchMove
 
 from ..internal._validation import require_x64
+from ._chain import ChainFileError, ChainStore, MemoryChain
 from ._diagnostics import Diagnostics, diagnose
 from ._params import Param, ParamSpace
 
 __all__ = ["ChainFileError", "EnsembleStretchMove", "SampleResult", "sample"]
 
 _FORMAT = 1
-
-
-class ChainFileError(ValueError):
-    """A chain file that cannot be resumed: damaged, torn or written with other settings."""
 
 
 # ------------------------------------------------------------------------------------------
@@ -96,7 +93,8 @@ class SampleResult:
     sampler
         ``"emcee"`` or ``"nuts"``.
     settings
-        Sampler settings (walkers, ensembles, steps, burn, thin, seed, chain_path, …).
+        Sampler settings (walkers, ensembles, steps, burn, thin, seed, ``chain`` — the
+        store's location, ``None`` in memory —, …).
     n_nan
         Number of log-probability evaluations that returned NaN (treated as −∞).
     """
@@ -327,7 +325,7 @@ _JIT_CACHE_SIZE = 8
 
 def vectorised_logdensity(space: ParamSpace, fn: Callable, includes_prior: bool) -> Callable:
     """``jax.jit(jax.vmap(logdensity))`` over walkers, cached per (fn, params) pair."""
-    key = (fn, _settings_json(_space_spec(space)), bool(includes_prior))
+    key = (fn, json.dumps(_space_spec(space), sort_keys=True), bool(includes_prior))
     if inspect.ismethod(fn):
         return jax.jit(jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None)))
     try:
@@ -478,193 +476,6 @@ class EnsembleDEMove(EnsembleStretchMove):
 
 
 # ------------------------------------------------------------------------------------------
-# Chain file
-# ------------------------------------------------------------------------------------------
-def _sha(*arrays) -> str:
-    h = hashlib.sha256()
-    for a in arrays:
-        h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
-
-
-def _settings_json(settings: dict) -> str:
-    return json.dumps(settings, sort_keys=True, separators=(",", ":"))
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    """``{"params": {"b": {"upper": 5}}}`` → ``{"params['b'].upper": 5}`` (for messages)."""
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}[{k!r}]" if prefix == "params" else (f"{prefix}.{k}" if prefix else k)
-        if isinstance(v, dict):
-            out.update(_flatten(v, key))
-        else:
-            out[key] = v
-    return out
-
-
-def _rng_to_attrs(g, state, prefix="invphys_rng_"):
-    name, keys, pos, has_gauss, cached = state
-    g.attrs[prefix + "keys"] = np.asarray(keys, dtype=np.uint32)
-    g.attrs[prefix + "pos"] = int(pos)
-    g.attrs[prefix + "has_gauss"] = int(has_gauss)
-    g.attrs[prefix + "cached"] = float(cached)
-    # emcee's own copy, so emcee.backends.HDFBackend readers see the same state
-    for i, v in enumerate(state):
-        g.attrs[f"random_state_{i}"] = v
-
-
-def _rng_from_attrs(g, prefix="invphys_rng_"):
-    return (
-        "MT19937",
-        np.asarray(g.attrs[prefix + "keys"], dtype=np.uint32),
-        int(g.attrs[prefix + "pos"]),
-        int(g.attrs[prefix + "has_gauss"]),
-        float(g.attrs[prefix + "cached"]),
-    )
-
-
-def _hdf_backend_class():
-    from emcee.backends import HDFBackend
-
-    class CheckpointHDFBackend(HDFBackend):
-        """emcee HDF5 backend that buffers steps and writes them in checkpoint flushes."""
-
-        def __init__(self, filename, settings_json):
-            super().__init__(str(filename), name="mcmc")
-            self.settings_json = settings_json
-            self._coords: list[np.ndarray] = []
-            self._lp: list[np.ndarray] = []
-            self._acc = None
-
-        def grow(self, ngrow, blobs):
-            if blobs is not None:
-                raise ValueError("log_prob blobs are not supported")
-
-        def save_step(self, state, accepted):
-            self._coords.append(np.array(state.coords, dtype=float))
-            self._lp.append(np.array(state.log_prob, dtype=float))
-            acc = np.asarray(accepted, dtype=float)
-            self._acc = acc if self._acc is None else self._acc + acc
-
-        def create(self, nwalkers, ndim, initial, rng_state):
-            self.reset(nwalkers, ndim)
-            with self.open("a") as f:
-                g = f[self.name]
-                g.create_dataset("invphys_initial", data=np.asarray(initial, dtype=float))
-                g.attrs["invphys_format"] = _FORMAT
-                g.attrs["invphys_settings"] = self.settings_json
-                g.attrs["invphys_settings_sha256"] = hashlib.sha256(
-                    self.settings_json.encode()
-                ).hexdigest()
-                g.attrs["invphys_block_start"] = 0
-                g.attrs["invphys_block_sha256"] = _sha(np.asarray(initial, dtype=float))
-                _rng_to_attrs(g, rng_state)
-                g.attrs["invphys_complete_steps"] = 0
-
-        def flush(self, rng_state):
-            """Write the buffered steps, then the complete-checkpoint marker (last)."""
-            if not self._coords:
-                return
-            c, lp = np.stack(self._coords), np.stack(self._lp)
-            with self.open("a") as f:
-                g = f[self.name]
-                start = int(g.attrs["invphys_complete_steps"])
-                stop = start + c.shape[0]
-                g["chain"].resize(stop, axis=0)
-                g["log_prob"].resize(stop, axis=0)
-                g["chain"][start:stop] = c
-                g["log_prob"][start:stop] = lp
-                g["accepted"][:] = g["accepted"][:] + self._acc
-                g.attrs["iteration"] = stop
-                f.flush()
-                # the marker: written after the data, so a torn flush leaves the old one
-                g.attrs["invphys_block_start"] = start
-                g.attrs["invphys_block_sha256"] = _sha(c, lp)
-                _rng_to_attrs(g, rng_state)
-                g.attrs["invphys_complete_steps"] = stop
-                f.flush()
-            self._coords, self._lp, self._acc = [], [], None
-
-    return CheckpointHDFBackend
-
-
-def _open_existing(path, settings: dict, settings_json: str):
-    """Check an existing chain file; return its last complete checkpoint."""
-    import h5py
-
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise ChainFileError(
-            f"chain file {os.fspath(path)!r} cannot be read as HDF5 (truncated or damaged: "
-            f"{e}); delete it, or pass another chain_path to start a new chain"
-        ) from None
-    with f:
-        if "mcmc" not in f or "invphys_format" not in f["mcmc"].attrs:
-            raise ChainFileError(
-                f"{os.fspath(path)!r} is not an invphys chain file (no 'mcmc' group with an "
-                "invphys checkpoint marker); pass another chain_path"
-            )
-        g = f["mcmc"]
-        try:
-            stored_json = str(g.attrs["invphys_settings"])
-            if (
-                hashlib.sha256(stored_json.encode()).hexdigest()
-                != g.attrs["invphys_settings_sha256"]
-            ):
-                raise ChainFileError(
-                    f"chain file {os.fspath(path)!r}: the stored settings do not match their "
-                    "checksum (the file is damaged); delete it or pass another chain_path"
-                )
-            stored = json.loads(stored_json)
-            if stored != settings:
-                a, b = _flatten(stored), _flatten(settings)
-                diffs = [
-                    f"{k}: file has {a.get(k)!r}, this call {b.get(k)!r}"
-                    for k in sorted(set(a) | set(b))
-                    if a.get(k) != b.get(k)
-                ]
-                raise ChainFileError(
-                    f"chain file {os.fspath(path)!r} was written with other settings, so it "
-                    "cannot be continued: " + "; ".join(diffs) + ". Call sample() with the "
-                    "file's settings, or pass another chain_path to start a new chain"
-                )
-            complete = int(g.attrs["invphys_complete_steps"])
-            written = int(g.attrs["iteration"])
-            n_rows = g["chain"].shape[0]
-            initial = np.asarray(g["invphys_initial"][...])
-            if n_rows < complete or g["log_prob"].shape[0] < complete:
-                raise ChainFileError(
-                    f"chain file {os.fspath(path)!r} is torn: its checkpoint marker says "
-                    f"{complete} complete steps but it holds {n_rows}; delete it or pass "
-                    "another chain_path"
-                )
-            start = int(g.attrs["invphys_block_start"])
-            if complete > 0:
-                block = (g["chain"][start:complete], g["log_prob"][start:complete])
-                last_coords = np.asarray(g["chain"][complete - 1])
-                last_lp = np.asarray(g["log_prob"][complete - 1])
-            else:
-                block, last_coords, last_lp = (initial,), initial, None
-            if _sha(*block) != g.attrs["invphys_block_sha256"]:
-                raise ChainFileError(
-                    f"chain file {os.fspath(path)!r} is torn: the steps {start}–{complete} of "
-                    "its last complete checkpoint fail their checksum; delete it or pass "
-                    "another chain_path"
-                )
-            rng_state = _rng_from_attrs(g)
-        except ChainFileError:
-            raise
-        except (KeyError, OSError, ValueError, TypeError) as e:
-            raise ChainFileError(
-                f"chain file {os.fspath(path)!r} is torn or damaged ({type(e).__name__}: {e}); "
-                "delete it or pass another chain_path"
-            ) from None
-    return complete, written, initial, last_coords, last_lp, rng_state
-
-
-# ------------------------------------------------------------------------------------------
 # Starting points
 # ------------------------------------------------------------------------------------------
 def _values_of(init) -> tuple[Mapping[str, Any], Any, Any]:
@@ -809,6 +620,116 @@ def _check_spread(z: np.ndarray, what: str) -> None:
 # ------------------------------------------------------------------------------------------
 # sample
 # ------------------------------------------------------------------------------------------
+def _check_counts(
+    space: ParamSpace, walkers, ensembles, steps, thin, checkpoint_every, burn, moves
+):
+    """The sampler's integer settings, checked; ``(walkers, ensembles, steps, thin, burn)``."""
+    d = space.n_free
+    for name, v, lo in (
+        ("walkers", walkers, 2),
+        ("ensembles", ensembles, 2),
+        ("steps", steps, 2),
+        ("thin", thin, 1),
+        ("checkpoint_every", checkpoint_every, 1),
+    ):
+        if int(v) != v or v < lo:
+            raise ValueError(f"{name} must be an integer ≥ {lo}; got {v!r}")
+    walkers, ensembles, steps, thin = int(walkers), int(ensembles), int(steps), int(thin)
+    if moves not in ("stretch", "de"):
+        raise ValueError(f"moves must be 'stretch' or 'de'; got {moves!r}")
+    if walkers < 2 * d:
+        raise ValueError(
+            f"walkers={walkers} is too few for {d} free parameters: emcee's stretch move needs "
+            f"at least 2 × {d} = {2 * d} walkers per ensemble (better ≥ {4 * d}); raise walkers "
+            "or fix a parameter"
+        )
+    if walkers % 2:
+        raise ValueError(f"walkers must be even (each ensemble splits in halves); got {walkers}")
+    burn = steps // 4 if burn is None else int(burn)
+    if not 0 <= burn < steps - 1:
+        raise ValueError(f"burn must lie in [0, steps - 1); got burn={burn}, steps={steps}")
+    return walkers, ensembles, steps, thin, burn
+
+
+def _progress_callback(progress) -> Callable[[int, int], Any] | None:
+    """``progress(done, total)`` or ``None``; a bool (the old bar switch) draws nothing."""
+    if progress is None or progress is False:
+        return None
+    if progress is True:
+        warnings.warn(
+            "sample(progress=True): invphys.fit draws no progress bar; pass a callable "
+            "progress(done, total), e.g. invphys.report.progress_bar(), or leave it out",
+            FutureWarning,
+            stacklevel=3,
+        )
+        return None
+    if not callable(progress):
+        raise TypeError(f"progress must be a callable progress(done, total); got {progress!r}")
+    return progress
+
+
+def _start(store: ChainStore, settings, space, init, shape, seed, init_scale, eval_halves, warn):
+    """Where the walkers start: the store's last complete checkpoint, or a fresh ball.
+
+    Returns ``(complete, coords, log_prob, random_state)`` and begins or rewinds the store —
+    after the starting points are checked, so a bad start leaves a new store untouched.
+    """
+    ensembles, walkers = shape
+    nw, d = ensembles * walkers, space.n_free
+    cp = store.resume(settings)
+    if cp is not None:
+        if cp.written != cp.complete:
+            warn.append(
+                f"chain file: discarded {cp.written - cp.complete} step(s) written after the "
+                f"last complete checkpoint (step {cp.complete})"
+            )
+        if cp.complete:
+            warn.append(f"resumed from the chain file's checkpoint at step {cp.complete}")
+        complete, initial, coords = cp.complete, cp.initial, cp.coords
+        last_lp, rng_state = cp.log_prob, cp.random_state
+    else:
+        rng = np.random.default_rng(seed)
+        z0, notes = initial_positions(space, init, shape, rng, init_scale)
+        warn.extend(notes)
+        _check_spread(z0, "ensemble")
+        initial = coords = z0.reshape(nw, d)
+        complete, last_lp = 0, None
+        rng_state = np.random.RandomState(int(seed)).get_state()
+    if last_lp is None:
+        last_lp = eval_halves(coords)
+        if not np.any(np.isfinite(last_lp)):
+            raise ValueError(
+                "log_prob is -inf or NaN at every starting point; check the model and data at "
+                "the starting values (or start from a least-squares fit)"
+            )
+        n_bad = int(np.sum(~np.isfinite(last_lp)))
+        if n_bad:
+            warn.append(f"{n_bad} of {nw} walkers start where log_prob is -inf or NaN")
+    if cp is None:
+        store.start(nw, d, initial, rng_state, settings)
+    elif cp.written != cp.complete:
+        store.rewind(cp)
+    return complete, initial, coords, last_lp, rng_state
+
+
+def _steps(sampler, state, store, done, steps, checkpoint_every, callback, progress):
+    """Advance ``sampler`` from step ``done`` to ``steps``, checkpointing the store."""
+    if progress is not None:
+        progress(done, steps)
+    while done < steps:
+        n = min(checkpoint_every, steps - done)
+        for st in sampler.sample(
+            state, iterations=n, store=True, skip_initial_state_check=True, progress=False
+        ):
+            done += 1
+            state = st
+            if callback is not None:
+                callback(done, np.array(st.coords))
+            if progress is not None:
+                progress(done, steps)
+        store.checkpoint(sampler.random_state)
+
+
 def sample(
     log_prob,
     init,
@@ -821,14 +742,15 @@ def sample(
     burn: int | None = None,
     thin: int = 1,
     seed: int = 0,
-    chain_path: str | os.PathLike | None = None,
+    backend: ChainStore | None = None,
     checkpoint_every: int = 100,
-    progress: bool = True,
+    progress: Callable[[int, int], Any] | None = None,
     includes_prior: bool = False,
     init_scale: float = 0.1,
     stretch: float = 2.0,
     moves: str = "stretch",
     callback: Callable[[int, np.ndarray], Any] | None = None,
+    chain_path: Any = None,
 ) -> SampleResult:
     r"""Sample a posterior with emcee, driven by a jitted, vectorised JAX log-probability.
 
@@ -866,15 +788,18 @@ def sample(
         Keep every ``thin``-th step after ``burn`` (the chain file keeps every step).
     seed
         Seeds the starting ball and emcee's random state.
-    chain_path
-        HDF5 file for the chain (:class:`emcee.backends.HDFBackend` layout, group
-        ``"mcmc"``). If it exists it is checked and continued from its last complete
-        checkpoint; if it is damaged or was written with other settings,
-        :class:`ChainFileError` is raised.
+    backend
+        Where the chain goes: a :class:`~invphys.fit.ChainStore`, i.e. an emcee backend
+        with checkpoints. ``None``: in memory, for this call only. A
+        :class:`~invphys.fit.MemoryChain` or :class:`invphys.io.ChainFile` that already
+        holds a chain is checked and continued from its last complete checkpoint; one
+        that is damaged or was drawn with other settings raises :class:`ChainFileError`.
+        (``sample`` itself reads and writes no files.)
     checkpoint_every
-        Steps between checkpoint flushes of the chain file.
+        Steps between checkpoints of the store (flushes of a chain file).
     progress
-        Show a tqdm progress bar.
+        ``progress(done, total)``, called at the start and after every step (e.g.
+        :func:`invphys.report.progress_bar`, a tqdm bar). ``sample`` prints nothing.
     includes_prior
         ``log_prob`` already includes the priors (only the log-Jacobian is added).
     init_scale
@@ -888,7 +813,9 @@ def sample(
     callback
         ``callback(step, coords)`` after every step (``coords`` unconstrained, shape
         ``(ensembles*walkers, n_free)``); an exception raised in it stops the run, and the
-        chain file keeps its last complete checkpoint.
+        store keeps its last complete checkpoint.
+    chain_path
+        Removed: pass ``backend=invphys.io.ChainFile(chain_path)``.
 
     Returns
     -------
@@ -908,39 +835,30 @@ def sample(
     >>> def log_like(v):
     ...     return -0.5 * ((v["mu"] - 1.0) / 0.5) ** 2
     >>> post = sample(log_like, {"mu": 0.0}, params={"mu": Param(0.0, -10.0, 10.0)},
-    ...               walkers=8, steps=1500, progress=False)
+    ...               walkers=8, steps=1500)
     >>> abs(post.values["mu"] - 1.0) < 0.1, abs(post.stderr["mu"] - 0.5) < 0.05
     (True, True)
     """
     import emcee
 
+    if chain_path is not None:
+        raise TypeError(
+            "sample(chain_path=...) was removed (invphys.fit writes no files): pass "
+            "backend=invphys.io.ChainFile(chain_path) for the same resumable HDF5 chain"
+        )
     require_x64("invphys.fit.sample")
     space, fn, includes_prior = resolve_model(log_prob, params, includes_prior)
-    d = space.n_free
-    for name, v, lo in (
-        ("walkers", walkers, 2),
-        ("ensembles", ensembles, 2),
-        ("steps", steps, 2),
-        ("thin", thin, 1),
-        ("checkpoint_every", checkpoint_every, 1),
-    ):
-        if int(v) != v or v < lo:
-            raise ValueError(f"{name} must be an integer ≥ {lo}; got {v!r}")
-    walkers, ensembles, steps, thin = int(walkers), int(ensembles), int(steps), int(thin)
-    if moves not in ("stretch", "de"):
-        raise ValueError(f"moves must be 'stretch' or 'de'; got {moves!r}")
-    if walkers < 2 * d:
-        raise ValueError(
-            f"walkers={walkers} is too few for {d} free parameters: emcee's stretch move needs "
-            f"at least 2 × {d} = {2 * d} walkers per ensemble (better ≥ {4 * d}); raise walkers "
-            "or fix a parameter"
+    walkers, ensembles, steps, thin, burn = _check_counts(
+        space, walkers, ensembles, steps, thin, checkpoint_every, burn, moves
+    )
+    progress = _progress_callback(progress)
+    store = MemoryChain() if backend is None else backend
+    if not isinstance(store, ChainStore):
+        raise TypeError(
+            "backend must be an invphys.fit.ChainStore (MemoryChain, invphys.io.ChainFile); "
+            f"got {type(store).__name__}"
         )
-    if walkers % 2:
-        raise ValueError(f"walkers must be even (each ensemble splits in halves); got {walkers}")
-    burn = steps // 4 if burn is None else int(burn)
-    if not 0 <= burn < steps - 1:
-        raise ValueError(f"burn must lie in [0, steps - 1); got burn={burn}, steps={steps}")
-    nw = walkers * ensembles
+    nw, d = walkers * ensembles, space.n_free
     warn: list[str] = []
 
     vlp = _VectorisedLogProb(vectorised_logdensity(space, fn, includes_prior), tuple(args))
@@ -960,93 +878,26 @@ def sample(
         "free": list(space.free),
         "params": _space_spec(space),
     }
-    settings_json = _settings_json(settings)
-
-    # -- starting state: fresh or from the file's last complete checkpoint ---------------
-    complete, last_lp, rng_state, backend = 0, None, None, None
-    if chain_path is not None and os.path.exists(chain_path):
-        complete, written, initial, last, last_lp, rng_state = _open_existing(
-            chain_path, json.loads(settings_json), settings_json
-        )
-        if written != complete:
-            warn.append(
-                f"chain file: discarded {written - complete} step(s) written after the last "
-                f"complete checkpoint (step {complete})"
-            )
-        if complete:
-            warn.append(f"resumed from the chain file's checkpoint at step {complete}")
-        coords = last
-    else:
-        rng = np.random.default_rng(seed)
-        z0, notes = initial_positions(space, init, (ensembles, walkers), rng, init_scale)
-        warn.extend(notes)
-        _check_spread(z0, "ensemble")
-        initial = z0.reshape(nw, d)
-        coords = initial
-        rng_state = np.random.RandomState(int(seed)).get_state()
-    if last_lp is None:
-        last_lp = eval_halves(coords)
-        if not np.any(np.isfinite(last_lp)):
-            raise ValueError(
-                "log_prob is -inf or NaN at every starting point; check the model and data at "
-                "the starting values (or start from a least-squares fit)"
-            )
-        n_bad = int(np.sum(~np.isfinite(last_lp)))
-        if n_bad:
-            warn.append(f"{n_bad} of {nw} walkers start where log_prob is -inf or NaN")
-    if chain_path is not None:
-        backend = _hdf_backend_class()(chain_path, settings_json)
-        if not os.path.exists(chain_path):
-            backend.create(nw, d, initial, rng_state)
-        elif complete != written:
-            with backend.open("a") as f:
-                f["mcmc"].attrs["iteration"] = complete
+    complete, initial, coords, last_lp, rng_state = _start(
+        store, settings, space, init, (ensembles, walkers), seed, init_scale, eval_halves, warn
+    )
 
     move = EnsembleStretchMove(walkers, ensembles, a=stretch)
     if moves == "stretch":
         move_mix = [(move, 1.0)]
     else:
         move_mix = [(EnsembleDEMove(walkers, ensembles, a=stretch), 0.8), (move, 0.2)]
-    sampler = emcee.EnsembleSampler(nw, d, vlp, moves=move_mix, vectorize=True, backend=backend)
+    sampler = emcee.EnsembleSampler(nw, d, vlp, moves=move_mix, vectorize=True, backend=store)
     sampler.random_state = rng_state
     state = emcee.State(
         np.array(coords, dtype=float),
         log_prob=np.array(last_lp, dtype=float),
         random_state=rng_state,
     )
+    _steps(sampler, state, store, complete, steps, checkpoint_every, callback, progress)
 
-    from tqdm.auto import tqdm
-
-    done = complete
-    with tqdm(
-        total=steps,
-        initial=min(done, steps),
-        disable=not progress,
-        desc="invphys.fit.sample",
-        unit="step",
-    ) as bar:
-        while done < steps:
-            n = min(checkpoint_every, steps - done)
-            for st in sampler.sample(
-                state, iterations=n, store=True, skip_initial_state_check=True, progress=False
-            ):
-                done += 1
-                bar.update(1)
-                state = st
-                if callback is not None:
-                    callback(done, np.array(st.coords))
-            if backend is not None:
-                backend.flush(sampler.random_state)
-
-    if backend is not None:
-        from emcee.backends import HDFBackend
-
-        rb = HDFBackend(os.fspath(chain_path), name="mcmc", read_only=True)
-        chain_z = np.asarray(rb.get_chain())[:steps]
-        lp_all = np.asarray(rb.get_log_prob())[:steps]
-    else:
-        chain_z = np.asarray(sampler.get_chain())
-        lp_all = np.asarray(sampler.get_log_prob())
+    chain_z = np.asarray(store.get_chain())[:steps]
+    lp_all = np.asarray(store.get_log_prob())[:steps]
     prev = np.concatenate([initial[None], chain_z[:-1]], axis=0)
     acc_frac = np.mean(np.any(chain_z != prev, axis=2), axis=0)
 
@@ -1073,7 +924,7 @@ def sample(
             "ensembles": ensembles,
             "steps": steps,
             "seed": int(seed),
-            "chain_path": None if chain_path is None else os.fspath(chain_path),
+            "chain": None if backend is None else store.location,
             "checkpoint_every": int(checkpoint_every),
             "stretch": float(stretch),
             "moves": moves,

@@ -24,6 +24,7 @@ from ._atomic import atomic_write_bytes as atomic_write_bytes
 from ._atomic import atomic_write_text as atomic_write_text
 from ._bsrn import BSRN_COLUMNS as BSRN_COLUMNS
 from ._bsrn import read_bsrn as read_bsrn
+from ._chain import ChainFile as ChainFile
 from ._logs import ColumnRequest as ColumnRequest
 from ._logs import LogTable as LogTable
 from ._logs import align as align
@@ -42,6 +43,7 @@ from ._video import read_video as read_video
 
 __all__ = [
     "BSRN_COLUMNS",
+    "ChainFile",
     "ColumnError",
     "ColumnRequest",
     "InputError",

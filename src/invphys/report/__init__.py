@@ -1,6 +1,7 @@
 """Reports: ``result.json``, ``report.md``/``report.html`` and figures."""
 
 from ._document import Document as Document
+from ._progress import progress_bar as progress_bar
 from ._report import REQUIRED_KEYS as REQUIRED_KEYS
 from ._report import ResultFolderError as ResultFolderError
 from ._report import format_report as format_report
@@ -21,6 +22,7 @@ __all__ = [
     "identifiability_dict",
     "json_default",
     "load_result",
+    "progress_bar",
     "render_report",
     "result_dict",
     "result_parameters",
