@@ -18,8 +18,9 @@ import dataclasses
 import json
 import os
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import Any, cast
 
 __all__ = [
     "BatchRow",
@@ -236,9 +237,12 @@ def run_batch(
         client.close()
         if cluster is not None:
             cluster.close()
-    table = pd.DataFrame([dataclasses.asdict(r) for r in rows])
+    done = [r for r in rows if r is not None]
+    if len(done) != len(rows):  # as_completed yields every future, so each row is set
+        raise RuntimeError("invphys batch: a run returned no result row")
+    table = pd.DataFrame([dataclasses.asdict(r) for r in done])
     atomic_write_text(out / "batch.csv", table.to_csv(index=False))
-    return list(rows)
+    return done
 
 
 def format_table(rows: Sequence[BatchRow]) -> str:
@@ -352,7 +356,8 @@ def fit_pixels_tiled(
         futs = [
             client.submit(_fit_tile, run_path, r, chunk_size, dtype, pure=False) for r in ranges
         ]
-        parts = client.gather(futs)
+        # dask types gather() for both sync and async clients; this one is synchronous
+        parts = cast("list[dict[str, Any]]", client.gather(futs))
     finally:
         client.close()
         if cluster is not None:
@@ -360,7 +365,7 @@ def fit_pixels_tiled(
     meta = parts[0]["meta"]
     shape = meta["shape"]
 
-    def join(get, dtype_=float):
+    def join(get: Callable[[dict[str, Any]], Any], dtype_: Any = float) -> np.ndarray:
         out = np.empty(shape, dtype=dtype_)
         for p in parts:
             a, b = p["rows"]
