@@ -44,7 +44,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     run = _load(args.run)
     out = args.out or run.output.dir
     mcmc = False if args.no_mcmc else None
-    outcome = fit_run(run, out, mcmc=mcmc, seed=args.seed, progress=not args.quiet)
+    outcome = fit_run(
+        run, out, mcmc=mcmc, seed=args.seed, progress=not args.quiet, restart=args.restart
+    )
     if not args.quiet:
         _print_summary(outcome.result, out)
     return 0
@@ -182,6 +184,12 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--no-mcmc", action="store_true", help="best fit and Laplace only")
     fit.add_argument("--seed", type=int, default=None, help="sampler seed (default: run file)")
     fit.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    fit.add_argument(
+        "--restart",
+        action="store_true",
+        help="start a new chain.h5 instead of continuing the one in the result folder "
+        "(needed when it belongs to another run: other settings, input files or code)",
+    )
     fit.set_defaults(func=_cmd_fit)
 
     sim = sub.add_parser(

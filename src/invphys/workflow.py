@@ -10,6 +10,8 @@ complete run — and ``report.md``/``report.html``.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import json
 import sys
 from collections.abc import Callable, Mapping
@@ -22,7 +24,16 @@ import numpy as np
 from .fit import laplace_interval, posterior_predictive
 from .report import json_default, result_dict, result_parameters
 
-__all__ = ["FitOutcome", "fit_run", "laplace_interval", "result_parameters", "simulate_run"]
+__all__ = [
+    "FitOutcome",
+    "chain_binding",
+    "check_chain",
+    "code_fingerprint",
+    "fit_run",
+    "laplace_interval",
+    "result_parameters",
+    "simulate_run",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +65,106 @@ def nuts_settings(mcmc, seed: int | None = None) -> dict:
     }
 
 
+@functools.cache
+def code_fingerprint() -> str:
+    """SHA-256 of invphys's own source files (path and bytes, in path order).
+
+    A chain file records it, so a chain drawn with other model code is not continued: the
+    version string alone would not change between development commits.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def chain_binding(run) -> dict[str, Any]:
+    """What a run's ``chain.h5`` belongs to: the settings, the input files and the code.
+
+    ``run_sha256`` (the normalised settings, so comments and layout in the run file do not
+    count), the SHA-256 of every log and video, and :func:`code_fingerprint`.
+    """
+    return {
+        "run_sha256": run.run_sha256,
+        "inputs": {i.role: i.sha256 for i in run.inputs if i.role != "run"},
+        "code": code_fingerprint(),
+    }
+
+
+def _binding_change(stored: Mapping[str, Any] | None, now: Mapping[str, Any]) -> str:
+    """What differs between a stored chain binding and this run's, in words."""
+    if stored is None:
+        return "it was written without a run binding (by the library, or an older invphys)"
+    what = []
+    if stored.get("run_sha256") != now["run_sha256"]:
+        what.append("the run file's settings changed")
+    old_in, new_in = stored.get("inputs", {}), now["inputs"]
+    for role in sorted(set(old_in) | set(new_in)):
+        if old_in.get(role) != new_in.get(role):
+            kind, _, name = role.partition(":")
+            label = {"log": "log", "video": "video"}.get(kind, kind)
+            state = (
+                "is new" if role not in old_in else "is gone" if role not in new_in else "changed"
+            )
+            what.append(f"the {label} {name!r} {state}")
+    if stored.get("code") != now["code"]:
+        what.append("the invphys code changed")
+    return ", ".join(what) or "its binding differs"
+
+
+_EARLY_SETTINGS = ("walkers", "ensembles", "seed", "stretch")
+
+
+def check_chain(run, out: str | Path, *, mcmc: bool | None = None, seed=None, restart=False):
+    """Check ``out/chain.h5`` against the run before anything is fitted or written.
+
+    Returns the chain file's path when an emcee posterior will be drawn (else ``None``).
+    Raises :class:`invphys.fit.ChainFileError` (exit status 2 on the command line) when the
+    file is damaged or foreign, belongs to another run — other settings, inputs or code —
+    or was drawn with other sampler settings; ``restart=True`` skips the check (the old
+    file is replaced when sampling starts).
+    """
+    from .fit import ChainFileError
+    from .io._chain import ChainFile
+
+    do_mcmc = run.mcmc.enabled if mcmc is None else mcmc
+    if not do_mcmc or run.mcmc.sampler == "nuts":
+        return None
+    path = Path(out) / "chain.h5"
+    if restart or not path.exists():
+        return path
+    if path.is_dir():
+        raise ChainFileError(f"{path} is a folder, not a chain file; move it or use another --out")
+    stored = ChainFile(path).stored()
+    assert stored is not None  # the file exists
+    binding, settings = stored
+    now = chain_binding(run)
+    if binding is not None:
+        binding = {k: v for k, v in binding.items() if k != "scales"}  # the start, not a key
+    if binding != now:
+        raise ChainFileError(
+            f"{path} belongs to another run ({_binding_change(binding, now)}); use --restart "
+            "to start a new chain, or another --out"
+        )
+    s = run.mcmc
+    want = {"walkers": s.walkers, "ensembles": s.ensembles, "stretch": 2.0}
+    want["seed"] = s.seed if seed is None else seed
+    diffs = [
+        f"{k}: file has {settings.get(k)!r}, this run {want[k]!r}"
+        for k in _EARLY_SETTINGS
+        if k in settings and settings.get(k) != want[k]
+    ]
+    if settings.get("moves", "stretch") != s.moves:
+        diffs.append(f"moves: file has {settings.get('moves', 'stretch')!r}, this run {s.moves!r}")
+    if diffs:
+        raise ChainFileError(
+            f"{path} was drawn with other [mcmc] settings ({'; '.join(diffs)}); use --restart "
+            "to start a new chain, or another --out"
+        )
+    return path
+
+
 def _stage(progress: bool, message: str) -> None:
     """One line on stderr for a long stage without a progress bar (``progress=True``)."""
     if progress:
@@ -70,6 +181,7 @@ def fit_run(
     extra: Mapping[str, Any] | Callable[[dict, Any], Mapping[str, Any]] | None = None,
     title: str | None = None,
     fusion: bool | None = None,
+    restart: bool = False,
 ) -> FitOutcome:
     """Fit a validated run and write its result folder.
 
@@ -98,6 +210,12 @@ def fit_run(
         (:func:`invphys.fit.sensor_contributions`; the report's "Posterior width by
         sensor" table and what the fusion resolved). Default: when the run has two or more
         sensors.
+    restart
+        Replace ``out/chain.h5`` with a new chain instead of continuing it. Without it, an
+        existing chain file that belongs to another run (other settings, input files or
+        invphys code) or other ``[mcmc]`` settings raises
+        :class:`~invphys.fit.ChainFileError` before anything is fitted or written
+        (:func:`check_chain`).
 
     Returns
     -------
@@ -113,6 +231,7 @@ def fit_run(
     """
     from .build import build_problem
 
+    chain = check_chain(run, out, mcmc=mcmc, seed=seed, restart=restart)
     out = _result_folder(out)
     problem = build_problem(run)
     use_priors = problem.has_informative_priors
@@ -120,7 +239,7 @@ def fit_run(
     pf = _best_fit(problem, use_priors, ls_kw, progress)
     problem = pf.problem
     do_mcmc = run.mcmc.enabled if mcmc is None else mcmc
-    post = _posterior(run, problem, pf, out, seed, progress) if do_mcmc else None
+    post = _posterior(run, problem, pf, chain, seed, progress, restart) if do_mcmc else None
     centre = post.values if post is not None else _best_values(pf)
     series, figures, rmse, energy_warnings = _series(run, problem, post, centre, out)
     figures += _posterior_figures(post, out)
@@ -172,10 +291,15 @@ def _best_values(pf) -> dict[str, float]:
     return {**{k: float(v) for k, v in pf.result.values.items()}, **pf.values}
 
 
-def _posterior(run, problem, pf, out: Path, seed: int | None, progress: bool):
-    """The posterior with the run's ``[mcmc]`` sampler: emcee (checkpointed) or NUTS."""
+def _posterior(run, problem, pf, chain: Path | None, seed: int | None, progress: bool, restart):
+    """The posterior with the run's ``[mcmc]`` sampler: emcee (checkpointed) or NUTS.
+
+    emcee's chain goes to ``chain`` (checked by :func:`check_chain`), bound to the run. A
+    resumed chain keeps the noise scales it was started with (they set the σ priors), so
+    resuming does not need the least-squares fit to repeat bit for bit.
+    """
     s = run.mcmc
-    if s.sampler == "nuts":
+    if s.sampler == "nuts" or chain is None:
         from .fit._nuts import sample_nuts
 
         return sample_nuts(problem, pf.values, **nuts_settings(s, seed))  # no chain.h5
@@ -183,6 +307,13 @@ def _posterior(run, problem, pf, out: Path, seed: int | None, progress: bool):
     from .io._chain import ChainFile
     from .report._progress import progress_bar
 
+    if restart and chain.exists():
+        chain.unlink()
+    stored = ChainFile(chain).stored()
+    scales = (stored[0] or {}).get("scales") if stored is not None else None
+    if scales is not None and scales != json.loads(json.dumps(problem.scales)):
+        problem = problem.with_scales(scales)
+    binding = {**chain_binding(run), "scales": dict(problem.scales)}
     with progress_bar("invphys.fit.sample", disable=not progress) as bar:
         return sample(
             problem,
@@ -193,7 +324,7 @@ def _posterior(run, problem, pf, out: Path, seed: int | None, progress: bool):
             burn=s.burn,
             thin=s.thin,
             seed=s.seed if seed is None else seed,
-            backend=ChainFile(out / "chain.h5"),
+            backend=ChainFile(chain, binding),
             progress=bar,
             moves=s.moves,
         )

@@ -79,6 +79,12 @@ class ChainFile(ChainStore, HDFBackend):
         The file. If it exists, :func:`~invphys.fit.sample` checks it and continues from its
         last complete checkpoint; if not, it is created when sampling starts (not before the
         starting points are checked).
+    binding
+        What the chain belongs to beyond the sampler settings (``invphys fit`` stores the
+        run's ``run_sha256``, every input file's SHA-256, the fitted noise scales and the
+        code's fingerprint): a JSON-able dict written with a new chain; an existing file
+        whose binding differs raises :class:`~invphys.fit.ChainFileError`. ``None``: not
+        checked.
 
     Examples
     --------
@@ -95,9 +101,10 @@ class ChainFile(ChainStore, HDFBackend):
     (True, 150)
     """
 
-    def __init__(self, path: str | os.PathLike) -> None:
+    def __init__(self, path: str | os.PathLike, binding: Mapping[str, Any] | None = None) -> None:
         super().__init__(os.fspath(path), name=_GROUP)
         self.path = os.fspath(path)
+        self.binding = None if binding is None else json.loads(_settings_json(binding))
         self._coords: list[np.ndarray] = []
         self._lp: list[np.ndarray] = []
         self._acc: np.ndarray | None = None
@@ -132,6 +139,8 @@ class ChainFile(ChainStore, HDFBackend):
             g.attrs["invphys_settings_sha256"] = hashlib.sha256(text.encode()).hexdigest()
             g.attrs["invphys_block_start"] = 0
             g.attrs["invphys_block_sha256"] = _sha(np.asarray(initial, dtype=float))
+            if self.binding is not None:
+                g.attrs["invphys_binding"] = _settings_json(self.binding)
             _rng_to_attrs(g, random_state)
             g.attrs["invphys_complete_steps"] = 0
 
@@ -164,10 +173,27 @@ class ChainFile(ChainStore, HDFBackend):
             f.flush()
         self._coords, self._lp, self._acc = [], [], None
 
-    def resume(self, settings: Mapping[str, Any]) -> Checkpoint | None:
-        """Check the file; its last complete checkpoint (``None`` if there is no file)."""
+    def stored(self) -> tuple[dict | None, dict] | None:
+        """``(binding, settings)`` as stored in the file; ``None`` if there is no file.
+
+        Raises :class:`~invphys.fit.ChainFileError` when the file is not a readable invphys
+        chain. The binding is ``None`` for a chain written without one.
+        """
         if not os.path.exists(self.path):
             return None
+        with self._open_checked() as f:
+            g = f[_GROUP]
+            try:
+                settings = json.loads(str(g.attrs["invphys_settings"]))
+                text = g.attrs.get("invphys_binding")
+                return (None if text is None else json.loads(str(text))), settings
+            except (KeyError, OSError, ValueError, TypeError) as e:
+                raise ChainFileError(
+                    f"{self.location} is torn or damaged ({type(e).__name__}: {e}); delete it "
+                    "or pass another chain file"
+                ) from None
+
+    def _open_checked(self):
         where = self.location
         try:
             f = h5py.File(self.path, "r")
@@ -176,12 +202,30 @@ class ChainFile(ChainStore, HDFBackend):
                 f"{where} cannot be read as HDF5 (truncated or damaged: {e}); delete it, or "
                 "pass another chain file to start a new chain"
             ) from None
-        with f:
-            if _GROUP not in f or "invphys_format" not in f[_GROUP].attrs:
+        if _GROUP not in f or "invphys_format" not in f[_GROUP].attrs:
+            f.close()
+            raise ChainFileError(
+                f"{self.path!r} is not an invphys chain file (no 'mcmc' group with an "
+                "invphys checkpoint marker); pass another chain file"
+            )
+        return f
+
+    def resume(self, settings: Mapping[str, Any]) -> Checkpoint | None:
+        """Check the file; its last complete checkpoint (``None`` if there is no file)."""
+        if not os.path.exists(self.path):
+            return None
+        where = self.location
+        if self.binding is not None:
+            stored = self.stored()
+            binding = None if stored is None else stored[0]
+            if binding != self.binding:
+                diffs = settings_differences(binding or {}, self.binding)
                 raise ChainFileError(
-                    f"{self.path!r} is not an invphys chain file (no 'mcmc' group with an "
-                    "invphys checkpoint marker); pass another chain file"
+                    f"{where} belongs to another run or model ("
+                    + "; ".join(diffs)
+                    + "); delete it or pass another chain file"
                 )
+        with self._open_checked() as f:
             try:
                 return self._checkpoint_of(f[_GROUP], settings)
             except ChainFileError:
