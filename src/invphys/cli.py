@@ -72,6 +72,9 @@ def _cmd_fit_pixels(args: argparse.Namespace) -> int:
 
     run = _load(args.run)
     out = Path(args.out or run.output.dir)
+    from .workflow import check_output_folder
+
+    check_output_folder(out, run)
     try:
         if args.tiles:
             from .batch import fit_pixels_tiled

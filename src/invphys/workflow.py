@@ -13,6 +13,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import os
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -28,6 +29,7 @@ __all__ = [
     "FitOutcome",
     "chain_binding",
     "check_chain",
+    "check_output_folder",
     "code_fingerprint",
     "fit_run",
     "laplace_interval",
@@ -165,6 +167,59 @@ def check_chain(run, out: str | Path, *, mcmc: bool | None = None, seed=None, re
     return path
 
 
+_NAME_MAX, _PATH_MAX = 255, 4096  # bytes, as on Linux, macOS and most file systems
+
+
+def check_output_folder(out: str | Path, run=None) -> Path:
+    """Check that ``out`` can be the result folder, before anything is computed or written.
+
+    Refused (:class:`invphys.internal._errors.InputError`, exit status 2), each with the fix:
+    an existing file; a path under a file; a path one of the run's input files would fall
+    under or that is one of them; a name too long for the file system; a folder that cannot
+    be created or written (no permission). Returns the path, not created.
+    """
+    from .internal._errors import InputError
+
+    out = Path(out)
+    shown = str(out)
+    raw = os.fsencode(out)
+    long_part = next((p for p in out.parts if len(os.fsencode(p)) > _NAME_MAX), None)
+    if long_part is not None or len(raw) > _PATH_MAX:
+        what = (
+            f"a name of {len(os.fsencode(long_part))} bytes (the file system allows {_NAME_MAX})"
+            if long_part is not None
+            else f"{len(raw)} bytes (the file system allows {_PATH_MAX})"
+        )
+        raise InputError(
+            f"output folder {shown[:80]}{'…' if len(shown) > 80 else ''}: the path has {what}; "
+            "choose a shorter --out"
+        )
+    if run is not None:
+        for i in run.inputs:
+            src = Path(i.path).resolve()
+            if src == out.resolve():
+                raise InputError(
+                    f"output folder {shown} is the {i.role.replace(':', ' ')} input file; "
+                    "give a folder for the results with --out"
+                )
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output folder {shown} is a file; give a folder with --out")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InputError(
+            f"output folder {shown}: {parent} is a file, so no folder can be made under it; "
+            "give another --out"
+        )
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(
+            f"output folder {shown}: {parent} is not writable (permission denied); give "
+            "another --out"
+        )
+    return out
+
+
 def _stage(progress: bool, message: str) -> None:
     """One line on stderr for a long stage without a progress bar (``progress=True``)."""
     if progress:
@@ -231,6 +286,7 @@ def fit_run(
     """
     from .build import build_problem
 
+    check_output_folder(out, run)
     chain = check_chain(run, out, mcmc=mcmc, seed=seed, restart=restart)
     out = _result_folder(out)
     problem = build_problem(run)
@@ -516,7 +572,7 @@ def simulate_run(run, out: str | Path, values: Mapping[str, float] | None = None
     from .io._atomic import atomic_write_text
     from .models import solar
 
-    out = Path(out)
+    out = check_output_folder(out, run)
     out.mkdir(parents=True, exist_ok=True)
     problem = build_problem(run)
     v = {k: float(p.value) for k, p in problem.params.items()}

@@ -1,0 +1,54 @@
+"""The result folder is checked before anything is computed or written: exit 2, the fix."""
+
+from pathlib import Path
+
+import pytest
+
+from invphys import cli, load_run
+from invphys.internal._errors import InputError
+from invphys.workflow import check_output_folder
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "your-own-csv" / "run.toml"
+
+
+@pytest.fixture(scope="module")
+def run():
+    return load_run(EXAMPLE)
+
+
+def test_a_file_a_path_under_a_file_and_an_input_are_refused(tmp_path, run):
+    f = tmp_path / "results.txt"
+    f.write_text("not a folder\n")
+    with pytest.raises(InputError, match=r"results\.txt is a file; give a folder with --out"):
+        check_output_folder(f, run)
+    with pytest.raises(InputError, match=r"results\.txt is a file, so no folder can be made"):
+        check_output_folder(f / "a" / "b", run)
+    with pytest.raises(InputError, match="is the run input file"):
+        check_output_folder(EXAMPLE, run)
+    with pytest.raises(InputError, match="is the log weather input file"):
+        check_output_folder(EXAMPLE.parent / "weather.csv", run)
+    assert f.read_text() == "not a folder\n"
+
+
+def test_names_too_long_for_the_file_system(tmp_path):
+    with pytest.raises(InputError, match="a name of 300 bytes .* allows 255"):
+        check_output_folder(tmp_path / ("x" * 300))
+    deep = tmp_path.joinpath(*["d" * 200] * 25)
+    with pytest.raises(InputError, match="allows 4096"):
+        check_output_folder(deep)
+
+
+def test_a_new_folder_under_a_writable_one_is_fine(tmp_path, run):
+    out = check_output_folder(tmp_path / "new" / "results", run)
+    assert out == tmp_path / "new" / "results" and not out.exists()  # checked, not created
+
+
+def test_the_command_exits_2_before_fitting(tmp_path, capsys):
+    f = tmp_path / "out"
+    f.write_text("")
+    assert cli.main(["fit", str(EXAMPLE), "--out", str(f), "--no-mcmc", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "is a file; give a folder with --out" in err and "Traceback" not in err
+    assert cli.main(["simulate", str(EXAMPLE), "--out", str(f / "sim"), "--quiet"]) == 2
+    assert "so no folder can be made under it" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
