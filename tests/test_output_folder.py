@@ -52,3 +52,25 @@ def test_the_command_exits_2_before_fitting(tmp_path, capsys):
     assert cli.main(["simulate", str(EXAMPLE), "--out", str(f / "sim"), "--quiet"]) == 2
     assert "so no folder can be made under it" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_too_few_observations_for_the_free_parameters_exit_2(tmp_path, capsys):
+    """5 free parameters (albedo, thermal inertia, initial temperature, σ, ρ) and 4 usable
+    5-minute steps: refused before the fit, naming the window and the count."""
+    import shutil
+
+    d = tmp_path / "run"
+    shutil.copytree(EXAMPLE.parent, d)
+    text = (d / "run.toml").read_text()
+    assert 'time_step = "5min"' in text
+    text = text.replace(
+        'time_step = "5min"',
+        'time_step = "5min"\nstart = "2015-12-31T17:00-07:00"\nend = "2015-12-31T17:15-07:00"',
+    )
+    (d / "run.toml").write_text(text)
+    out = tmp_path / "out"
+    assert cli.main(["fit", str(d / "run.toml"), "--out", str(out), "--no-mcmc", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "usable observation(s) (radiometer: " in err and "for 5 free parameters" in err
+    assert "a fit needs more observations than parameters" in err and "Traceback" not in err
+    assert not out.exists()

@@ -29,6 +29,7 @@ __all__ = [
     "FitOutcome",
     "chain_binding",
     "check_chain",
+    "check_enough_data",
     "check_output_folder",
     "code_fingerprint",
     "fit_run",
@@ -220,6 +221,34 @@ def check_output_folder(out: str | Path, run=None) -> Path:
     return out
 
 
+def check_enough_data(run, problem) -> None:
+    """Refuse a fit with no more usable observations than free parameters (exit status 2).
+
+    The free parameters count the noise model's too (σ and, for AR(1), ρ per sensor).
+    """
+    from .internal._errors import InputError
+
+    free = [n for n, p in problem.params.items() if not p.fixed]
+    if not free:
+        raise InputError(
+            "nothing to fit: every parameter is fixed; free one in [surfaces.parameters] "
+            "(e.g. [surfaces.parameters.albedo]) or use `invphys simulate`",
+            file=run.path,
+        )
+    n = problem.n_data
+    if n > len(free):
+        return
+    a, b = run.time[0], run.time[-1]
+    per = ", ".join(f"{o.name}: {o.n_valid}" for o in problem.observations)
+    raise InputError(
+        f"only {n} usable observation(s) ({per}) from {a} to {b} for {len(free)} free "
+        f"parameters ({', '.join(free)}): a fit needs more observations than parameters; "
+        "use a longer window, fix parameters, or see run.warnings for the gaps and masked "
+        "steps",
+        file=run.path,
+    )
+
+
 def _stage(progress: bool, message: str) -> None:
     """One line on stderr for a long stage without a progress bar (``progress=True``)."""
     if progress:
@@ -288,8 +317,9 @@ def fit_run(
 
     check_output_folder(out, run)
     chain = check_chain(run, out, mcmc=mcmc, seed=seed, restart=restart)
-    out = _result_folder(out)
     problem = build_problem(run)
+    check_enough_data(run, problem)
+    out = _result_folder(out)
     use_priors = problem.has_informative_priors
     ls_kw = run.fit.least_squares_options()
     pf = _best_fit(problem, use_priors, ls_kw, progress)
