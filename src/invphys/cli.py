@@ -52,6 +52,17 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .workflow import describe_run
+
+    run = _load(args.run)
+    text = describe_run(run, args.out, mcmc=False if args.no_mcmc else None)
+    if not args.quiet:
+        print(text)
+        print("invphys check: every load-time check passed")
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .workflow import simulate_run
 
@@ -134,6 +145,16 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(format_table(rows))
         print(f"wrote {args.out}/batch.csv")
+    bad = [r for r in rows if r.status in ("failed", "error")]
+    if bad:
+        print(
+            f"invphys batch: {len(bad)} of {len(rows)} run(s) failed: "
+            + ", ".join(str(r.run) for r in bad[:5])
+            + (" ..." if len(bad) > 5 else "")
+            + f" (their messages are in {args.out}/batch.csv)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -194,6 +215,23 @@ def build_parser() -> argparse.ArgumentParser:
         "(needed when it belongs to another run: other settings, input files or code)",
     )
     fit.set_defaults(func=_cmd_fit)
+
+    chk = sub.add_parser(
+        "check",
+        help="run every load-time check of RUN.toml and say what a fit would use",
+        description=(
+            "Read RUN.toml and its logs, and run every check `invphys fit` makes before "
+            "fitting (the run file, the logs, the output folder, an existing chain.h5, enough "
+            "usable observations for the free parameters); print the window, steps, "
+            "segments, free parameters, sensors, sampler and warnings. Fits nothing, writes "
+            "nothing. Exit status 2 with the message when a check fails."
+        ),
+    )
+    chk.add_argument("run", metavar="RUN.toml", help="the run file")
+    chk.add_argument("--out", help="the result folder to check (default: [output] dir)")
+    chk.add_argument("--no-mcmc", action="store_true", help="as `invphys fit --no-mcmc`")
+    chk.add_argument("--quiet", action="store_true", help="print nothing on success")
+    chk.set_defaults(func=_cmd_check)
 
     sim = sub.add_parser(
         "simulate",

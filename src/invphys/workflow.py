@@ -14,6 +14,7 @@ import functools
 import hashlib
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -32,6 +33,7 @@ __all__ = [
     "check_enough_data",
     "check_output_folder",
     "code_fingerprint",
+    "describe_run",
     "fit_run",
     "laplace_interval",
     "result_parameters",
@@ -342,12 +344,71 @@ def fit_run(
     return _write_result(out, result, pf, post)
 
 
+_TEMPORARY = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")  # io._atomic's mkstemp names
+
+
 def _result_folder(out: str | Path) -> Path:
-    """The result folder and its ``figures/``, created."""
+    """The result folder and its ``figures/``, created; temporaries a killed run left, removed.
+
+    An atomic write removes its temporary file on any exception, but not after ``kill -9``:
+    those (``.result.json.1a2b3c4d.tmp``) are deleted here, on the next run.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(exist_ok=True)
+    for folder in (out, out / "figures"):
+        for p in folder.glob(".*.tmp"):
+            if _TEMPORARY.match(p.name) and p.is_file():
+                p.unlink(missing_ok=True)
     return out
+
+
+def describe_run(run, out: str | Path | None = None, *, mcmc: bool | None = None) -> str:
+    """What ``invphys fit`` would use, after every load-time check, without fitting.
+
+    Runs :func:`check_output_folder`, :func:`check_chain`, builds the problem and
+    :func:`check_enough_data` (each raises on bad input), then lists the window, the model
+    steps and segments, the free parameters, the sensors with their usable observations,
+    the sampler and the warnings. ``invphys check RUN.toml`` prints it.
+    """
+    from .build import build_problem
+    from .report._summary import _warning_lines
+
+    out = Path(out if out is not None else run.output.dir)
+    check_output_folder(out, run)
+    chain = check_chain(run, out, mcmc=mcmc)
+    problem = build_problem(run)
+    check_enough_data(run, problem)
+    dt = run.model.time_step_seconds
+    lines = [
+        f"run file: {run.path}",
+        f"window: {run.time[0]} to {run.time[-1]} ({run.n_steps} steps of {dt / 60:g} min)",
+        f"segments: {len(run.segments)} (longest {run.longest_segment[1] - run.longest_segment[0]}"
+        " steps, the one fitted)",
+        "free parameters: "
+        + ", ".join(
+            f"{n} [{p.unit}]" if p.unit else n
+            for n, p in problem.params.items()
+            if not p.fixed
+        ),
+        "sensors: "
+        + ", ".join(
+            f"{o.name} ({o.n_valid} usable, noise {o.noise})" for o in problem.observations
+        ),
+    ]
+    do_mcmc = run.mcmc.enabled if mcmc is None else mcmc
+    if not do_mcmc:
+        lines.append("posterior: not sampled ([mcmc] enabled = false or --no-mcmc)")
+    else:
+        s = run.mcmc
+        what = f"{s.sampler}, {s.ensembles} × {s.walkers} walkers, {s.steps} steps"
+        if s.sampler == "nuts":
+            what = f"nuts, {s.ensembles} chains, {s.steps} steps"
+        state = "continued" if chain is not None and chain.exists() else "new"
+        lines.append(f"posterior: {what}" + (f"; chain.h5: {state}" if chain else ""))
+    lines += _warning_lines(list(run.warnings))
+    lines.append(f"results would go to {out}")
+    return "\n".join(lines)
 
 
 def _best_fit(problem, use_priors: bool, ls_kw: Mapping[str, Any], progress: bool):

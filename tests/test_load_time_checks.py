@@ -1,4 +1,7 @@
-"""The result folder is checked before anything is computed or written: exit 2, the fix."""
+"""Load-time checks: the result folder, the data count, `invphys check`, stale temporaries.
+
+Each runs before anything is computed or written: exit 2 and a message with the fix.
+"""
 
 from pathlib import Path
 
@@ -74,3 +77,36 @@ def test_too_few_observations_for_the_free_parameters_exit_2(tmp_path, capsys):
     assert "usable observation(s) (radiometer: " in err and "for 5 free parameters" in err
     assert "a fit needs more observations than parameters" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_invphys_check_says_what_a_fit_would_use_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "results"
+    assert cli.main(["check", str(EXAMPLE), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "window: 2016-01-01 00:00:00+00:00 to 2016-01-01 23:50:00+00:00 (287 steps" in text
+    assert "free parameters: albedo [fraction], thermal_inertia" in text
+    assert "sigma_radiometer [K], rho_radiometer" in text
+    assert "radiometer (285 usable, noise ar1)" in text  # 2 of 287 steps have no value
+    assert "posterior: emcee, 4 × 32 walkers, 2000 steps; chain.h5: new" in text
+    assert "every load-time check passed" in text
+    assert not out.exists()
+    f = tmp_path / "file"
+    f.write_text("")
+    assert cli.main(["check", str(EXAMPLE), "--out", str(f / "x")]) == 2
+    assert "is a file, so no folder can be made under it" in capsys.readouterr().err
+
+
+def test_temporaries_a_killed_run_left_are_removed_on_the_next_run(tmp_path):
+    from invphys.workflow import _result_folder
+
+    out = tmp_path / "out"
+    (out / "figures").mkdir(parents=True)
+    stale = [out / ".result.json.k2j4h1a0.tmp", out / "figures" / ".fit_x.png.abcd_123.tmp"]
+    for p in stale:
+        p.write_text("half")
+    keep = [out / "notes.tmp", out / ".hidden", out / "result.json"]
+    for p in keep:
+        p.write_text("mine")
+    _result_folder(out)
+    assert not any(p.exists() for p in stale)
+    assert all(p.read_text() == "mine" for p in keep)
