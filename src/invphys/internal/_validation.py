@@ -9,6 +9,7 @@ what was expected and what was found.
 from __future__ import annotations
 
 import jax
+import jax.core  # jax imports it, but pyright only sees submodules imported by name
 import numpy as np
 
 
@@ -73,7 +74,8 @@ def require_x64(where: str) -> None:
     Laplace covariance need). The library never flips the global flag
     itself; the message shows the one line a script adds.
     """
-    if not jax.config.jax_enable_x64:
+    # JAX's Config defines its flags as dynamic attributes
+    if not jax.config.jax_enable_x64:  # pyright: ignore[reportAttributeAccessIssue]
         raise RuntimeError(
             f"{where} needs float64: add `jax.config.update('jax_enable_x64', True)` "
             "at the start of your script (the invphys command does this for you)"

@@ -10,8 +10,9 @@ from pathlib import Path
 __all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_with"]
 
 
-def atomic_write_with(path: str | Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp_path)`` then rename ``tmp_path`` onto ``path`` atomically.
+def atomic_write_with(path: str | Path, write: Callable[[Path], object]) -> Path:
+    """Call ``write(tmp_path)`` (its return value is ignored) then rename ``tmp_path`` onto
+    ``path`` atomically.
 
     A crash or an exception inside ``write`` leaves ``path`` as it was (absent or the
     previous complete version) and removes the temporary file.

@@ -38,6 +38,7 @@ import io as _io
 import re
 from importlib import resources
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pandas as pd
@@ -101,14 +102,17 @@ def _open_text(path: Path) -> str:
 
 def _finish(df: pd.DataFrame, path: Path, site: dict | None, lines: np.ndarray) -> pd.DataFrame:
     idx = df.index
+    if not isinstance(idx, pd.DatetimeIndex):  # both readers index the frame by time
+        raise TypeError(f"{path}: expected a time index, found {type(idx).__name__}")
     if not idx.is_monotonic_increasing or idx.has_duplicates:
         bad = int(np.argmax(np.diff(idx.asi8) <= 0)) + 1
         raise LogError(
             "records are not in strictly increasing time order",
             file=path,
             line=int(lines[bad]),
-            expected=f"a time after {idx[bad - 1].isoformat()}",
-            found=idx[bad].isoformat(),
+            # idx[int] is a Timestamp; pandas' own hints type Index.__getitem__ as Self | Any
+            expected=f"a time after {idx[bad - 1].isoformat()}",  # pyright: ignore[reportAttributeAccessIssue]
+            found=idx[bad].isoformat(),  # pyright: ignore[reportAttributeAccessIssue]
         )
     df.attrs["source"] = str(path)
     df.attrs["lines"] = lines
@@ -179,7 +183,10 @@ def _read_extract(path: Path, text: str) -> pd.DataFrame:
     out = {}
     for col, (name, scale, offset, clip) in _EXTRACT.items():
         s = raw[col].str.strip()
-        v = pd.to_numeric(s.where(s != "", "nan"), errors="coerce").to_numpy(dtype=float)
+        # to_numeric of a Series is a Series (its stub's return type covers scalars too)
+        v = cast(pd.Series, pd.to_numeric(s.where(s != "", "nan"), errors="coerce")).to_numpy(
+            dtype=float
+        )
         bad = np.isnan(v) & (s.to_numpy() != "") & (s.str.lower().to_numpy() != "nan")
         if bad.any():
             i = int(np.argmax(bad))

@@ -165,13 +165,15 @@ def read_surfrad(path: str | Path | None = None) -> pd.DataFrame:
             "SURFRAD record (8 time fields, then 20 value/QC pairs)"
         )
     time = pd.to_datetime(
-        {
-            "year": raw["year"].astype(int),
-            "month": raw["month"].astype(int),
-            "day": raw["day"].astype(int),
-            "hour": raw["hour"].astype(int),
-            "minute": raw["minute"].astype(int),
-        },
+        pd.DataFrame(
+            {
+                "year": raw["year"].astype(int),
+                "month": raw["month"].astype(int),
+                "day": raw["day"].astype(int),
+                "hour": raw["hour"].astype(int),
+                "minute": raw["minute"].astype(int),
+            }
+        ),
         utc=True,
     )
     out = {}

@@ -178,6 +178,7 @@ def _read_hdf5(path):
     except Exception as e:  # noqa: BLE001
         raise _err(path, "", expected="an HDF5 file", found=f"{type(e).__name__}: {e}") from None
     with f:
+        found: dict[str, h5py.Dataset] = {}
         for k in ("observation", "time"):
             if k not in f:
                 raise _err(
@@ -187,10 +188,20 @@ def _read_hdf5(path):
                     expected="datasets 'observation' (time, y, x) and 'time'",
                     found=f"datasets {sorted(f.keys())}",
                 )
-        ds = f["observation"]
+            d = f[k]
+            if not isinstance(d, h5py.Dataset):
+                raise _err(
+                    path,
+                    "not a dataset",
+                    key=k,
+                    expected="datasets 'observation' (time, y, x) and 'time'",
+                    found=f"{k!r} is a {type(d).__name__}",
+                )
+            found[k] = d
+        ds = found["observation"]
         values = _check_values(ds[()], path)
         unit = _unit(ds.attrs.get("units"))
-        t = f["time"][()]
+        t = found["time"][()]
     return _as_utc(t, path), values, unit
 
 
@@ -247,7 +258,8 @@ def read_video(path: str | Path) -> Video:
             expected=f"one time per frame ({values.shape[0]} frames)",
             found=f"{len(time)} times",
         )
-    if len(time) > 1 and not ((time[1:] - time[:-1]).total_seconds() > 0).all():
+    # a difference of times is a TimedeltaIndex (pandas' hints say DatetimeIndex)
+    if len(time) > 1 and not (pd.TimedeltaIndex(time[1:] - time[:-1]).total_seconds() > 0).all():
         raise TimeError("", file=str(path), key="time", expected="strictly increasing times")
     values.setflags(write=False)
     return Video(path=path, time=time, values=values, unit=unit)
@@ -277,7 +289,7 @@ def check_video_time(video: Video, time: pd.DatetimeIndex, *, what: str = "the w
             expected=f"{len(t)} frames at {t[0]} … {t[-1]}" if len(t) else "frames",
             found=f"{len(vt)} frames at {vt[0]} … {vt[-1]}" if len(vt) else "no frames",
         )
-    off = np.abs((vt - t.tz_convert("UTC")).total_seconds().to_numpy())
+    off = np.abs(pd.TimedeltaIndex(vt - t.tz_convert("UTC")).total_seconds().to_numpy())
     if (off > 1.0).any():  # more than 1 s apart
         i = int(np.argmax(off > 1.0))
         raise TimeError(

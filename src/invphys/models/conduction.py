@@ -906,7 +906,7 @@ class _AbstractNode(AbstractConduction):
 
     def init(self, params, drivers, time_step):
         R, C, R2 = self._node(params)
-        t_init = params.get("interior_temperature_initial")
+        t_init = params["interior_temperature_initial"]  # a required parameter
         far = None
         if R2 is not None:
             if drivers.interior_air_temperature is not None:
@@ -1139,7 +1139,7 @@ class Slab(AbstractConduction):
             skin_depths=self.skin_depths,
             n_cells=n_cells,
         )
-        t_init = params.get("interior_temperature_initial")
+        t_init = params["interior_temperature_initial"]  # a required parameter
         forcing = {}
         if self.bottom != "adiabatic":
             if drivers.interior_air_temperature is not None:

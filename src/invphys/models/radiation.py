@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 
 import jax
+import jax.core  # jax imports it, but pyright only sees submodules imported by name
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
