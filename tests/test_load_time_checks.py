@@ -110,3 +110,35 @@ def test_temporaries_a_killed_run_left_are_removed_on_the_next_run(tmp_path):
     _result_folder(out)
     assert not any(p.exists() for p in stale)
     assert all(p.read_text() == "mine" for p in keep)
+
+
+@pytest.mark.parametrize("seed", ["-1", "4294967296"])
+def test_seeds_outside_numpys_range_are_refused_at_load_time(tmp_path, capsys, seed):
+    import shutil
+
+    d = tmp_path / "run"
+    shutil.copytree(EXAMPLE.parent, d)
+    text = (d / "run.toml").read_text()
+    assert "\nseed = 0" in text
+    (d / "run.toml").write_text(text.replace("\nseed = 0", f"\nseed = {seed}"))
+    assert cli.main(["check", str(d / "run.toml")]) == 2
+    err = capsys.readouterr().err
+    assert f"[mcmc] seed = {seed}: expected an integer in [0, 4294967295]" in err
+    assert "run.toml, line " in err
+    with pytest.raises(SystemExit) as e:  # the command line's --seed: argparse, status 2
+        cli.main(["fit", str(EXAMPLE), "--seed", seed])
+    assert e.value.code == 2
+    assert "expected an integer in [0, 4294967295]" in capsys.readouterr().err
+
+
+def test_deep_nesting_and_huge_run_files_are_refused_in_words(tmp_path, capsys):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")  # tomllib recursed to death
+    assert cli.main(["check", str(deep)]) == 2
+    assert "nested too deeply: expected at most 32 levels" in capsys.readouterr().err
+    big = tmp_path / "big.toml"
+    with big.open("wb") as f:
+        f.truncate(17 * 2**20)  # sparse: no memory or disk spent
+    assert cli.main(["check", str(big)]) == 2
+    err = capsys.readouterr().err
+    assert "too large to be a run file" in err and "17.0 MiB" in err

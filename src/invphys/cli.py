@@ -16,6 +16,19 @@ class UsageError(Exception):
     """Bad input from the user: printed without a traceback, exit status 2."""
 
 
+def _seed(text: str) -> int:
+    """``--seed``: an integer in NumPy's seed range, checked before anything runs."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer; found {text!r}") from None
+    if not 0 <= v < 2**32:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer in [0, 4294967295] (NumPy's seed range); found {v}"
+        )
+    return v
+
+
 def _enable_x64() -> None:
     import jax
 
@@ -190,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the embedded SURFRAD Alamosa day end to end and write its outputs.",
     )
     demo.add_argument("--out", default="invphys-demo", help="output folder (default: %(default)s)")
-    demo.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    demo.add_argument("--seed", type=_seed, default=0, help="random seed (default: %(default)s)")
     demo.add_argument("--quiet", action="store_true", help="no progress bars or summary")
     demo.set_defaults(func=_cmd_demo)
 
@@ -206,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("run", metavar="RUN.toml", help="the run file")
     fit.add_argument("--out", help="result folder (default: the run file's [output] dir)")
     fit.add_argument("--no-mcmc", action="store_true", help="best fit and Laplace only")
-    fit.add_argument("--seed", type=int, default=None, help="sampler seed (default: run file)")
+    fit.add_argument("--seed", type=_seed, default=None, help="sampler seed (default: run file)")
     fit.add_argument("--quiet", action="store_true", help="no progress bars or summary")
     fit.add_argument(
         "--restart",
@@ -264,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--scheduler", help="address of a running dask scheduler")
     batch.add_argument("--workers", type=int, help="local cluster workers (default: CPU count)")
     batch.add_argument("--no-mcmc", action="store_true", help="best fits and Laplace only")
-    batch.add_argument("--seed", type=int, default=None, help="sampler seed (default: run files)")
+    batch.add_argument("--seed", type=_seed, default=None, help="sampler seed (default: run files)")
     batch.add_argument("--force", action="store_true", help="refit runs that are up to date")
     batch.add_argument("--quiet", action="store_true", help="no progress bar or table")
     batch.set_defaults(func=_cmd_batch)

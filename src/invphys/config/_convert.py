@@ -247,6 +247,15 @@ def _read_run_text(path: Path) -> str:
         raise MissingFileError("no such run file", file=path)
     if path.is_dir():
         raise RunFileError("expected a run file, found a folder", file=path)
+    size = path.stat().st_size
+    if size > _MAX_RUN_FILE_BYTES:
+        raise RunFileError(
+            "the run file is too large to be a run file",
+            file=path,
+            expected=f"at most {_MAX_RUN_FILE_BYTES // 2**20} MiB of TOML settings (logs go in "
+            "their own files, named by [logs.NAME] path)",
+            found=f"{size / 2**20:.1f} MiB",
+        )
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
@@ -269,9 +278,31 @@ def _read_run_text(path: Path) -> str:
     return text
 
 
+_MAX_RUN_FILE_BYTES = 16 * 2**20
+_MAX_DEPTH = 32  # tables and arrays inside one another; a real run file needs 4
+
+
+def _depth(x: Any, level: int = 0) -> int:
+    if level > _MAX_DEPTH:
+        return level
+    if isinstance(x, dict):
+        return max((_depth(v, level + 1) for v in x.values()), default=level + 1)
+    if isinstance(x, list):
+        return max((_depth(v, level + 1) for v in x), default=level + 1)
+    return level
+
+
 def _parse_toml(path: Path, text: str) -> dict:
+    too_deep = RunFileError(
+        "tables or arrays nested too deeply",
+        file=path,
+        expected=f"at most {_MAX_DEPTH} levels (a run file needs 4)",
+        found="deeper nesting",
+    )
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise too_deep from None
     except tomllib.TOMLDecodeError as e:
         msg = str(e)
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
@@ -293,6 +324,9 @@ def _parse_toml(path: Path, text: str) -> dict:
             expected="valid TOML (https://toml.io)",
             found=found,
         ) from None
+    if _depth(data) > _MAX_DEPTH:
+        raise too_deep
+    return data
 
 
 def settings_sha256(settings: Mapping[str, Any]) -> str:

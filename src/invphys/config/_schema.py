@@ -1227,7 +1227,12 @@ class MCMCSpec:
     )
     thin: int = key("int", "≥ 1", 1, check=at_least(1))
     ensembles: int = key("int", "≥ 2 (R-hat compares them)", 4, check=at_least(2))
-    seed: int = key("int", "seeds the sampler", 0)
+    seed: int = key(
+        "int",
+        "seeds the sampler",
+        0,
+        check=within(0, 2**32 - 1, "an integer in [0, 4294967295] (NumPy's seed range)"),
+    )
 
     __rules__ = (_walkers_even, _burn_below_steps, _nuts_adapts)
 
