@@ -20,7 +20,10 @@ Contents:
   estimate of eq. 16 :func:`heat_transfer_coefficient_simple`;
 - air properties: constants at 300 K and temperature-dependent fits,
   :func:`air_properties`;
-- :func:`convective_heat_flux` (eq. 9).
+- :func:`convective_heat_flux` (eq. 9);
+- the convection options of :class:`~invphys.models.thermal.ThermalModel` as components
+  implementing :class:`AbstractConvection`: :class:`FlatPlate` (``"flat_plate"``),
+  :class:`SimpleConvection` (``"simple"``) and :class:`ForcedOnly` (``"forced_only"``).
 
 Sign convention: ΔT = T_s − T_a; a positive convective flux leaves the surface.
 
@@ -31,9 +34,12 @@ correlation's magnitude (docs/physics.md §4.7).
 
 from __future__ import annotations
 
+import abc
 import math
+from collections.abc import Mapping
 from typing import NamedTuple
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import scipy.constants as _sc
@@ -67,6 +73,10 @@ __all__ = [
     "heat_transfer_coefficient_flat_plate",
     "heat_transfer_coefficient_simple",
     "convective_heat_flux",
+    "AbstractConvection",
+    "FlatPlate",
+    "ForcedOnly",
+    "SimpleConvection",
 ]
 
 BatchIn = Float[ArrayLike, "*batch"]
@@ -1065,3 +1075,242 @@ def convective_heat_flux(
     100.0
     """
     return _f(heat_transfer_coefficient) * (_f(surface_temperature) - _f(air_temperature))
+
+
+# ---------------------------------------------------------------------------------------
+# the convection options of the thermal model, as components
+# ---------------------------------------------------------------------------------------
+
+
+class AbstractConvection(eqx.Module):
+    r"""Interface of a convection option of :class:`~invphys.models.thermal.ThermalModel`.
+
+    A component gives the heat-transfer coefficient h(T_s) of one step, split in two: the
+    part that does not depend on the surface temperature, computed once for the whole
+    series (:meth:`precompute`, vectorised, outside the time loop), and the rest, evaluated
+    in every Newton iteration of every step (:meth:`coefficient`). Subclass it (equinox's
+    abstract-or-final pattern: abstract bases, final concrete classes) and pass an
+    instance as ``ThermalModel(convection=...)``. An instance is static configuration (every
+    field ``eqx.field(static=True)``, hashable); the fitted factor ``convection_scale``
+    (docs/physics.md §4.7) multiplies the coefficient in the thermal model, outside the
+    component.
+
+    Notes
+    -----
+    :meth:`~invphys.models.thermal.ThermalModel.simulate` calls, for the whole series,
+    ``hoisted = component.precompute(T_a, u, p)`` (each value a series, leading axis the
+    steps), then in every Newton iteration of step i
+    ``h = convection_scale * component.coefficient(T_s, T_a,i, u_i, p_i, hoisted_i)`` with
+    ``hoisted_i`` the step's slice. Both are pure JAX (no Python control flow on values).
+    """
+
+    def precompute(
+        self, air_temperature: Array, wind_speed: Array, pressure: Array
+    ) -> Mapping[str, Array]:
+        """The part of h that does not depend on T_s, for the whole series.
+
+        Parameters
+        ----------
+        air_temperature, wind_speed, pressure
+            Series of T_a [K], u [m s⁻¹] and p [Pa], one value per step.
+
+        Returns
+        -------
+        Dict of series of the same length (sliced per step by :func:`jax.lax.scan`);
+        the default ``{}``: nothing to hoist.
+        """
+        del air_temperature, wind_speed, pressure
+        return {}
+
+    @abc.abstractmethod
+    def coefficient(
+        self,
+        surface_temperature: Array,
+        air_temperature: Array,
+        wind_speed: Array,
+        pressure: Array,
+        hoisted: Mapping[str, Array],
+    ) -> Array:
+        """Heat-transfer coefficient h of one step (before ``convection_scale``).
+
+        Parameters
+        ----------
+        surface_temperature, air_temperature, wind_speed, pressure
+            T_s [K], T_a [K], u [m s⁻¹], p [Pa] of the step.
+        hoisted
+            The step's slice of :meth:`precompute`.
+
+        Returns
+        -------
+        h. [W m⁻² K⁻¹]
+        """
+
+
+def _check_plate(characteristic_length, air, wind_speed_floor):
+    if air not in _AIR_VARIANTS:
+        raise ValueError(f"air must be one of {_AIR_VARIANTS}; got {air!r}")
+    if not characteristic_length > 0:
+        raise ValueError(
+            f"characteristic_length must be positive [m]; got {characteristic_length!r}"
+        )
+    if not wind_speed_floor >= 0:
+        raise ValueError(f"wind_speed_floor must be >= 0 [m s⁻¹]; got {wind_speed_floor!r}")
+
+
+class _AbstractFlatPlate(AbstractConvection):
+    """Forced convection over a flat plate (docs/physics.md §4.3); abstract.
+
+    With ``air="constant"`` the forced coefficient does not depend on T_s and is
+    precomputed; with ``"sutherland"`` the air properties follow the film temperature and
+    it is computed with them in every iteration.
+    """
+
+    characteristic_length: float = eqx.field(default=1.0, static=True)
+    air: str = eqx.field(default="constant", static=True)
+    wind_speed_floor: float = eqx.field(default=0.1, static=True)
+
+    def __check_init__(self):
+        _check_plate(self.characteristic_length, self.air, self.wind_speed_floor)
+
+    def precompute(self, air_temperature, wind_speed, pressure):
+        if self.air != "constant":  # the film temperature sets ν, k_f, Pr: nothing to hoist
+            return {}
+        props = air_properties(air_temperature, pressure, variant="constant")
+        L = _f(self.characteristic_length)
+        return {"h_forced": _flat_plate_forced(wind_speed, L, props, self.wind_speed_floor)}
+
+    def _forced(self, wind_speed, props, hoisted):
+        """h_F: hoisted (constant air) or from the film properties ``props``."""
+        if "h_forced" in hoisted:
+            return hoisted["h_forced"]
+        L = _f(self.characteristic_length)
+        return _flat_plate_forced(wind_speed, L, props, self.wind_speed_floor)
+
+
+class FlatPlate(_AbstractFlatPlate):
+    r"""Forced flat plate plus free convection, h = (h_F³ + h_N³)^⅓ (physics.md §4.5).
+
+    ``ThermalModel(convection="flat_plate")`` (the default); the same h as
+    :func:`heat_transfer_coefficient_flat_plate`. Finite, with finite gradients, at u = 0
+    and at ΔT = 0.
+
+    Attributes
+    ----------
+    characteristic_length
+        Plate length in the wind direction, for Re. [m]
+    free_convection_length
+        Length scale of free convection; ``None``: ``characteristic_length``. [m]
+    air
+        ``"constant"`` (300 K) or ``"sutherland"`` (:func:`air_properties`).
+    wind_speed_floor, temperature_difference_floor
+        u₀ and ΔT₀ of the regularisations at u = 0 and ΔT = 0. [m s⁻¹], [K]
+    stability_width
+        Width of the stable/unstable blend of free convection. [K]
+
+    Examples
+    --------
+    >>> fp = FlatPlate()
+    >>> Ta, u, p = jnp.array([285.0]), jnp.array([0.0]), jnp.array([101325.0])
+    >>> hoisted = {k: v[0] for k, v in fp.precompute(Ta, u, p).items()}
+    >>> round(float(fp.coefficient(290.0, Ta[0], u[0], p[0], hoisted)), 2)
+    3.15
+    """
+
+    free_convection_length: float | None = eqx.field(default=None, static=True)
+    temperature_difference_floor: float = eqx.field(default=0.1, static=True)
+    stability_width: float = eqx.field(default=_STABILITY_WIDTH, static=True)
+
+    def __check_init__(self):
+        L_n = self.free_convection_length
+        if L_n is not None and not L_n > 0:
+            raise ValueError(f"free_convection_length must be positive [m]; got {L_n!r}")
+
+    def coefficient(self, surface_temperature, air_temperature, wind_speed, pressure, hoisted):
+        Ts, Ta = surface_temperature, air_temperature
+        props = air_properties(0.5 * (Ts + Ta), pressure, variant=self.air)
+        L_n = self.free_convection_length
+        free = _flat_plate_free(
+            Ts,
+            Ta,
+            _f(self.characteristic_length if L_n is None else L_n),
+            props,
+            self.temperature_difference_floor,
+            self.stability_width,
+        )
+        forced = self._forced(wind_speed, props, hoisted)
+        return combine_heat_transfer_coefficients(forced, free)
+
+
+class ForcedOnly(_AbstractFlatPlate):
+    r"""Forced flat-plate convection only: the paper's form (physics.md §4.5).
+
+    ``ThermalModel(convection="forced_only")``; the same h as
+    :func:`heat_transfer_coefficient_flat_plate` with ``forced_only=True`` (h → 0 in calm
+    air but for the wind floor). Kept for reproduction.
+
+    Attributes
+    ----------
+    characteristic_length
+        Plate length in the wind direction, for Re. [m]
+    air
+        ``"constant"`` (300 K) or ``"sutherland"`` (:func:`air_properties`).
+    wind_speed_floor
+        u₀ of the wind regularisation. [m s⁻¹]
+
+    Examples
+    --------
+    >>> fo = ForcedOnly(air="sutherland")
+    >>> round(float(fo.coefficient(290.0, 285.0, 2.0, 101325.0, {})), 2)
+    5.55
+    """
+
+    def coefficient(self, surface_temperature, air_temperature, wind_speed, pressure, hoisted):
+        film = 0.5 * (surface_temperature + air_temperature)
+        props = air_properties(film, pressure, variant=self.air)
+        return self._forced(wind_speed, props, hoisted)
+
+
+class SimpleConvection(AbstractConvection):
+    r"""The paper's simple estimate, eq. 16, smoothed at ΔT = 0 and u = 0 (physics.md §4.6).
+
+    ``ThermalModel(convection="simple")``; the same h as
+    :func:`heat_transfer_coefficient_simple`. The forced part 6 (u² + u₀²)^0.4 / L^0.2 does
+    not depend on T_s and is precomputed.
+
+    Attributes
+    ----------
+    characteristic_length
+        Length scale L. [m]
+    wind_speed_floor, temperature_difference_floor
+        u₀ and ε of the smoothing. [m s⁻¹], [K]
+
+    Examples
+    --------
+    >>> sc = SimpleConvection()
+    >>> Ta, u, p = jnp.array([290.0]), jnp.array([2.0]), jnp.array([1e5])
+    >>> hoisted = {k: v[0] for k, v in sc.precompute(Ta, u, p).items()}
+    >>> round(float(sc.coefficient(298.0, Ta[0], u[0], p[0], hoisted)), 2)
+    13.85
+    """
+
+    characteristic_length: float = eqx.field(default=1.0, static=True)
+    wind_speed_floor: float = eqx.field(default=0.1, static=True)
+    temperature_difference_floor: float = eqx.field(default=0.1, static=True)
+
+    def __check_init__(self):
+        if not self.characteristic_length > 0:
+            raise ValueError(
+                f"characteristic_length must be positive [m]; got {self.characteristic_length!r}"
+            )
+
+    def precompute(self, air_temperature, wind_speed, pressure):
+        del air_temperature, pressure
+        forced = _simple_forced(wind_speed, self.characteristic_length, self.wind_speed_floor)
+        return {"h_forced": forced}
+
+    def coefficient(self, surface_temperature, air_temperature, wind_speed, pressure, hoisted):
+        del wind_speed, pressure
+        free = _simple_free(
+            surface_temperature - air_temperature, self.temperature_difference_floor
+        )
+        return free + hoisted["h_forced"]

@@ -32,7 +32,15 @@ a component implementing :class:`~invphys.models.conduction.AbstractConduction`
 :class:`~invphys.models.conduction.SemiInfinite`, :class:`~invphys.models.conduction.RValue`,
 :class:`~invphys.models.conduction.Slab`, re-exported here); ``ThermalModel(conduction=...)``
 takes one, or its string shorthand, and :meth:`ThermalModel.simulate` runs one
-:func:`jax.lax.scan` that calls its ``flux_coefficients`` and ``advance``.
+:func:`jax.lax.scan` that calls its ``flux_coefficients`` and ``advance``. Convection is
+the same: each option is a component implementing
+:class:`~invphys.models.convection.AbstractConvection`
+(:class:`~invphys.models.convection.FlatPlate`,
+:class:`~invphys.models.convection.SimpleConvection`,
+:class:`~invphys.models.convection.ForcedOnly`, re-exported here), whose ``precompute``
+hoists the part of h that does not depend on T_s out of the time loop and whose
+``coefficient`` gives h in every Newton iteration; ``ThermalModel(convection=...)`` takes
+one, or its string shorthand.
 
 Tilted surfaces: pass the plane-of-array irradiance, computed by the caller with
 :func:`invphys.models.solar.irradiance_tilted` (docs/physics.md §3.4), as
@@ -62,13 +70,18 @@ from invphys.constants import (
 )
 from invphys.internal._validation import check_finite, check_in_range, check_positive
 from invphys.models import conduction as _cd
-from invphys.models import convection as _cv
 from invphys.models.conduction import (
     AbstractConduction,
     InteriorNode,
     RValue,
     SemiInfinite,
     Slab,
+)
+from invphys.models.convection import (
+    AbstractConvection,
+    FlatPlate,
+    ForcedOnly,
+    SimpleConvection,
 )
 from invphys.models.solar import (
     saturation_vapour_pressure,
@@ -82,6 +95,10 @@ __all__ = [
     "SemiInfinite",
     "RValue",
     "Slab",
+    "AbstractConvection",
+    "FlatPlate",
+    "SimpleConvection",
+    "ForcedOnly",
     "CONDUCTION_MODELS",
     "CONVECTION_MODELS",
     "Drivers",
@@ -123,8 +140,42 @@ _CONDUCTION_SHORTHANDS: Mapping[str, Callable[[ThermalModel], AbstractConduction
 )
 #: Conduction options of :class:`ThermalModel` (string shorthands of the components).
 CONDUCTION_MODELS = tuple(_CONDUCTION_SHORTHANDS)
-#: Convection options of :class:`ThermalModel`.
-CONVECTION_MODELS = ("flat_plate", "simple", "forced_only")
+
+#: The string shorthands of ``ThermalModel(convection=...)``: each name and the component
+#: it stands for, built from the model's own fields (``characteristic_length``, ``air``, ...).
+_CONVECTION_SHORTHANDS: Mapping[str, Callable[[ThermalModel], AbstractConvection]] = (
+    MappingProxyType(
+        {
+            "flat_plate": lambda model: FlatPlate(
+                characteristic_length=model.characteristic_length,
+                free_convection_length=model.free_convection_length,
+                air=model.air,
+                wind_speed_floor=model.wind_speed_floor,
+                temperature_difference_floor=model.temperature_difference_floor,
+            ),
+            "simple": lambda model: SimpleConvection(
+                characteristic_length=model.characteristic_length,
+                wind_speed_floor=model.wind_speed_floor,
+                temperature_difference_floor=model.temperature_difference_floor,
+            ),
+            "forced_only": lambda model: ForcedOnly(
+                characteristic_length=model.characteristic_length,
+                air=model.air,
+                wind_speed_floor=model.wind_speed_floor,
+            ),
+        }
+    )
+)
+#: Convection options of :class:`ThermalModel` (string shorthands of the components).
+CONVECTION_MODELS = tuple(_CONVECTION_SHORTHANDS)
+#: The fields of :class:`ThermalModel` the convection shorthands are built from.
+_CONVECTION_FIELDS = (
+    "characteristic_length",
+    "free_convection_length",
+    "air",
+    "wind_speed_floor",
+    "temperature_difference_floor",
+)
 
 #: ISO 6946 interior surface resistance R_si = 0.13 m² K W⁻¹ as a film coefficient.
 INTERIOR_FILM_COEFFICIENT = _cd.INTERIOR_FILM_COEFFICIENT
@@ -514,8 +565,16 @@ class ThermalModel(eqx.Module):
         component's (set them on the component). The resolved component is
         :attr:`conduction_component`.
     convection
+        A convection component (:class:`~invphys.models.convection.AbstractConvection`:
+        :class:`~invphys.models.convection.FlatPlate`,
+        :class:`~invphys.models.convection.SimpleConvection`,
+        :class:`~invphys.models.convection.ForcedOnly`, or your own subclass), or its
+        string shorthand, one of :data:`CONVECTION_MODELS` (built with this model's
+        ``characteristic_length``, ``free_convection_length``, ``air`` and floors):
         ``"flat_plate"`` (forced flat plate + free convection, default), ``"simple"``
-        (eq. 16), ``"forced_only"`` (the paper's form, for reproduction).
+        (eq. 16), ``"forced_only"`` (the paper's form, for reproduction). With a component
+        object those fields must keep their defaults (set them on the component). The
+        resolved component is :attr:`convection_component`.
     latent_heat
         Add LE (params ``moisture_availability`` ∈ [0, 1]; drivers ``relative_humidity`` and
         ``pressure``).
@@ -554,7 +613,7 @@ class ThermalModel(eqx.Module):
     """
 
     conduction: str | AbstractConduction = eqx.field(default="interior_node", static=True)
-    convection: str = eqx.field(default="flat_plate", static=True)
+    convection: str | AbstractConvection = eqx.field(default="flat_plate", static=True)
     latent_heat: bool = eqx.field(default=False, static=True)
     surface_heat_capacity: bool = eqx.field(default=False, static=True)
     shading: bool = eqx.field(default=False, static=True)
@@ -573,6 +632,7 @@ class ThermalModel(eqx.Module):
     wind_speed_floor: float = eqx.field(default=0.1, static=True)
     temperature_difference_floor: float = eqx.field(default=0.1, static=True)
     _conduction: AbstractConduction = eqx.field(init=False, static=True, repr=False)
+    _convection: AbstractConvection = eqx.field(init=False, static=True, repr=False)
 
     def __post_init__(self):
         choices = {
@@ -581,12 +641,13 @@ class ThermalModel(eqx.Module):
             "air": ("constant", "sutherland"),
             "slab_bottom": _cd.SLAB_BOTTOMS,
         }
+        components = {"conduction": AbstractConduction, "convection": AbstractConvection}
         for name, allowed in choices.items():
             value = getattr(self, name)
-            if name == "conduction" and isinstance(value, AbstractConduction):
+            if name in components and isinstance(value, components[name]):
                 continue
             if not isinstance(value, str) or value not in allowed:
-                also = " or an AbstractConduction" if name == "conduction" else ""
+                also = f" or an {components[name].__name__}" if name in components else ""
                 raise ValueError(f"{name} must be one of {allowed}{also}; got {value!r}")
         if self.characteristic_length <= 0:
             raise ValueError(
@@ -596,6 +657,7 @@ class ThermalModel(eqx.Module):
             raise ValueError(f"newton_iterations must be >= 1; got {self.newton_iterations!r}")
         if self.slab_thickness is not None and self.slab_thickness <= 0:
             raise ValueError(f"slab_thickness must be positive [m]; got {self.slab_thickness!r}")
+        self._convection = self._resolve_convection()
         # The conduction component, resolved once (string shorthand: one table).
         if isinstance(self.conduction, str):
             self._conduction = _CONDUCTION_SHORTHANDS[self.conduction](self)
@@ -614,10 +676,28 @@ class ThermalModel(eqx.Module):
             )
         self._conduction = self.conduction
 
+    def _resolve_convection(self) -> AbstractConvection:
+        """The convection component, resolved once (string shorthand: one table)."""
+        if isinstance(self.convection, str):
+            return _CONVECTION_SHORTHANDS[self.convection](self)
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        changed = [n for n in _CONVECTION_FIELDS if getattr(self, n) != defaults[n]]
+        if changed:
+            raise ValueError(
+                f"{changed} apply to the string shorthands of convection; with "
+                f"convection={self.convection!r} set them on the component"
+            )
+        return self.convection
+
     @property
     def conduction_component(self) -> AbstractConduction:
         """The conduction component this model runs (the shorthand resolved)."""
         return self._conduction
+
+    @property
+    def convection_component(self) -> AbstractConvection:
+        """The convection component this model runs (the shorthand resolved)."""
+        return self._convection
 
     # -- parameters --------------------------------------------------------------------
 
@@ -700,45 +780,14 @@ class ThermalModel(eqx.Module):
 
     # -- pieces ------------------------------------------------------------------------
 
-    def _h(self, Ts, Ta, u, p, scale, forced=None):
-        if self.convection == "simple":
-            # eq. 16 = scale (free(ΔT) + forced(u)); the forced part does not depend on T_s
-            # and comes precomputed for the whole series (``forced``), out of the Newton loop.
-            if forced is None:
-                forced = _cv._simple_forced(u, self.characteristic_length, self.wind_speed_floor)
-            free = _cv._simple_free(Ts - Ta, self.temperature_difference_floor)
-            return scale * (free + forced)
-        if forced is not None:  # flat plate, constant air: forced part precomputed
-            if self.convection == "forced_only":
-                return scale * forced
-            props = _cv.air_properties(0.5 * (Ts + Ta), p, variant=self.air)
-            L_n = self.free_convection_length
-            free = _cv._flat_plate_free(
-                Ts,
-                Ta,
-                _f(self.characteristic_length if L_n is None else L_n),
-                props,
-                self.temperature_difference_floor,
-                _cv._STABILITY_WIDTH,
-            )
-            return scale * _cv.combine_heat_transfer_coefficients(forced, free)
-        return _cv.heat_transfer_coefficient_flat_plate(
-            Ts,
-            Ta,
-            u,
-            self.characteristic_length,
-            free_convection_length=self.free_convection_length,
-            pressure=p,
-            air=self.air,
-            forced_only=self.convection == "forced_only",
-            convection_scale=scale,
-            wind_speed_floor=self.wind_speed_floor,
-            temperature_difference_floor=self.temperature_difference_floor,
-        )
+    def _h(self, Ts, a):
+        """h at T_s for the step inputs ``a``: the component's coefficient times the scale."""
+        cv = self._convection.coefficient(Ts, a["Ta"], a["u"], a["p"], a["convection"])
+        return a["scale"] * cv
 
     def _fluxes(self, Ts, a):
         """Every flux of the balance at T_s for the step inputs ``a`` (a dict)."""
-        h = self._h(Ts, a["Ta"], a["u"], a["p"], a["scale"], a.get("h_forced"))
+        h = self._h(Ts, a)
         emitted = a["eps"] * STEFAN_BOLTZMANN * Ts**4
         convection = h * (Ts - a["Ta"])
         conduction = a["g0"] + a["g1"] * Ts
@@ -822,7 +871,7 @@ class ThermalModel(eqx.Module):
         sw = series(d.shortwave, 0.0)
         if self.shading:
             sw = sw - _f(d.shaded_fraction) * _f(d.shortwave_direct)
-        xs = {
+        xs: dict[str, Any] = {
             "sw_abs": (1.0 - P["albedo"]) * sw,
             "lw": series(d.longwave_down, 0.0),
             "Ta": series(d.air_temperature, 0.0),
@@ -832,15 +881,7 @@ class ThermalModel(eqx.Module):
         }
         # Convection terms that do not depend on T_s, computed once for the whole series
         # (vectorised) instead of in every Newton iteration of every step.
-        if self.convection == "simple":
-            xs["h_forced"] = _cv._simple_forced(
-                xs["u"], self.characteristic_length, self.wind_speed_floor
-            )
-        elif self.air == "constant":
-            props = _cv.air_properties(xs["Ta"], xs["p"], variant="constant")
-            xs["h_forced"] = _cv._flat_plate_forced(
-                xs["u"], _f(self.characteristic_length), props, self.wind_speed_floor
-            )
+        xs["convection"] = self._convection.precompute(xs["Ta"], xs["u"], xs["p"])
 
         # The conduction component: initial state, hoisted constants, per-step forcing.
         cond = self._conduction
