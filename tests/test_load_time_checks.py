@@ -142,3 +142,25 @@ def test_deep_nesting_and_huge_run_files_are_refused_in_words(tmp_path, capsys):
     assert cli.main(["check", str(big)]) == 2
     err = capsys.readouterr().err
     assert "too large to be a run file" in err and "17.0 MiB" in err
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expect"),
+    [
+        ("latitude = 37.70", "latitud = 37.70", 'line 19: [site] latitud: unknown key; the '
+         'required key latitude is missing: expected latitude = a number; found latitud (did '
+         'you mean "latitude"?)'),
+        ('kind = "surface_temperature"', 'kinds = "surface_temperature"', '[[sensors]] #1 '
+         '("radiometer") kinds: unknown key; the required key kind is missing'),
+    ],
+)  # fmt: skip
+def test_a_misspelt_required_key_is_named_with_its_line(tmp_path, capsys, old, new, expect):
+    import shutil
+
+    d = tmp_path / "run"
+    shutil.copytree(EXAMPLE.parent, d)
+    text = (d / "run.toml").read_text()
+    assert "\n" + old in text
+    (d / "run.toml").write_text(text.replace("\n" + old, "\n" + new, 1))
+    assert cli.main(["check", str(d / "run.toml")]) == 2
+    assert expect in capsys.readouterr().err

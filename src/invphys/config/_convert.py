@@ -13,6 +13,7 @@ generated from the same declarations (:mod:`invphys.config._docs`).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import json
 import math
@@ -175,6 +176,7 @@ class _Table:
         self.allowed.append(key)
         if key not in self.data:
             if default is _REQUIRED:
+                self._misspelt(key, f"{key} = {_TYPE_WORDS.get(typ, typ)}")
                 raise self.ctx.error(
                     block=self.block,
                     keyname=self.prefix.rstrip(".") or None,
@@ -217,6 +219,7 @@ class _Table:
         self.allowed.append(key)
         if key not in self.data:
             if required:
+                self._misspelt(key, f"a table {key}")
                 raise self.ctx.error(
                     block=self.block,
                     key=self.header or "top level",
@@ -229,6 +232,20 @@ class _Table:
         if not isinstance(v, dict):
             raise self.err(key, value=v, expected="a table", found=_type_word(v))
         return _Table(self.ctx, v, self.header, f"{self.prefix}{key}.", self.block)
+
+    def _misspelt(self, key: str, expected: str) -> None:
+        """A required ``key`` is missing: if the table has a key spelt like it, say so there
+        (with its line), not only that ``key`` is missing."""
+        unknown = [k for k in self.data if k not in self.allowed and isinstance(k, str)]
+        close = difflib.get_close_matches(key, unknown, n=1, cutoff=0.6)
+        if close:
+            raise self.err(
+                close[0],
+                what=f"unknown key; the required key {self.prefix}{key} is missing",
+                expected=expected,
+                found=f"{self.prefix}{close[0]}",
+                hint=did_you_mean(close[0], [key]),
+            )
 
     def done(self) -> None:
         for k in self.data:
