@@ -164,3 +164,16 @@ def test_a_misspelt_required_key_is_named_with_its_line(tmp_path, capsys, old, n
     (d / "run.toml").write_text(text.replace("\n" + old, "\n" + new, 1))
     assert cli.main(["check", str(d / "run.toml")]) == 2
     assert expect in capsys.readouterr().err
+
+
+def test_a_pickled_video_array_is_refused_naming_the_file_and_array(tmp_path):
+    import numpy as np
+
+    from invphys.io import read_video
+
+    path = tmp_path / "stack.npz"
+    obs = np.empty((2, 2, 2), dtype=object)
+    obs[...] = 300.0
+    np.savez(path, observation=obs, time=np.arange(2))
+    with pytest.raises(InputError, match=r"stack\.npz: observation: expected a plain numeric"):
+        read_video(path)

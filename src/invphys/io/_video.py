@@ -164,9 +164,23 @@ def _read_npz(path):
                     expected="arrays 'observation' (time, y, x) and 'time'",
                     found=f"arrays {sorted(z.files)}",
                 )
-        values = _check_values(z["observation"], path)
-        t = z["time"]
-        unit = _unit(z["units"]) if "units" in z.files else None
+        arrays = {}
+        for k in ("observation", "time", "units"):
+            if k not in z.files:
+                continue
+            try:
+                arrays[k] = z[k]
+            except ValueError as e:  # an object (pickled) array: never loaded
+                raise _err(
+                    path,
+                    "",
+                    key=k,
+                    expected="a plain numeric array (object arrays are pickles, not loaded)",
+                    found=str(e).split(".")[0],
+                ) from None
+        values = _check_values(arrays["observation"], path)
+        t = arrays["time"]
+        unit = _unit(arrays["units"]) if "units" in arrays else None
     return _as_utc(t, path), values, unit
 
 
