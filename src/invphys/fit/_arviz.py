@@ -65,5 +65,5 @@ def to_inference_data(result):
         idata = az.from_dict(posterior=posterior, sample_stats={"lp": lp}, attrs=attrs)
     for n in result.free:
         if units[n]:
-            idata.posterior[n].attrs["units"] = units[n]
+            idata["posterior"][n].attrs["units"] = units[n]  # groups are dynamic attributes
     return idata

@@ -195,8 +195,12 @@ def _initial_residual(spec: RowSpec, z0, fixed_vec, args):
     return initial_residual(spec, z0, fixed_vec, args)
 
 
+#: The rows' traced inputs: (fixed values, mask, weights).
+_Dyn = tuple[jax.Array, jax.Array, jax.Array]
+
+
 @partial(jax.jit, static_argnums=0)
-def _post(spec: RowSpec, x, z, dyn, args):
+def _post(spec: RowSpec, x, z, dyn: _Dyn, args):
     fixed_vec, mask, w = dyn
     return (
         jax.jacfwd(lambda xx: rows_x(spec, xx, fixed_vec, mask, w, args))(x),
@@ -209,7 +213,7 @@ def _post(spec: RowSpec, x, z, dyn, args):
 class _Problem:
     space: ParamSpace  # the user's (with initial values)
     spec: RowSpec
-    dyn: tuple  # (fixed values, mask, weights)
+    dyn: _Dyn
     n_rows: int
     mask: np.ndarray
 
@@ -257,7 +261,7 @@ def _run(method, fn, y0, a, max_steps, rtol, atol):
 
 
 @partial(jax.jit, static_argnums=(0, 1))
-def _solve_jit(spec: RowSpec, opts: tuple, z0, dyn, args):
+def _solve_jit(spec: RowSpec, opts: tuple, z0, dyn: _Dyn, args):
     method, max_steps, rtol, atol = opts
 
     def fn(z, a):
@@ -672,7 +676,7 @@ def least_squares(
         loss=loss,
     )
     if profile and result.identifiability.flagged:
-        opts = dict(
+        opts: dict[str, Any] = dict(
             method=method,
             loss=loss,
             f_scale=f_scale,

@@ -9,7 +9,7 @@ draws are taken. All chains run in one ``jit(vmap(...))`` program.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import jax
 import jax.numpy as jnp
@@ -24,6 +24,10 @@ from ._sample import (
     make_logdensity,
     resolve_model,
 )
+
+if TYPE_CHECKING:
+    from blackjax.mcmc.hmc import HMCState
+    from blackjax.mcmc.nuts import NUTSInfo
 
 __all__ = ["sample_nuts"]
 
@@ -137,11 +141,13 @@ def sample_nuts(
 
     def one_chain(key, z):
         kw, ks = jax.random.split(key)
-        (state, parameters), _ = warmup.run(kw, z, num_steps=num_warmup)
+        # blackjax's RunFn protocol leaves out window_adaptation's num_steps argument
+        (state, parameters), _ = warmup.run(kw, z, num_steps=num_warmup)  # pyright: ignore[reportCallIssue]
         kernel = blackjax.nuts(logdensity, **parameters).step
 
         def body(st, k):
-            st, info = kernel(k, st)
+            # blackjax types step() as returning bare NamedTuples; NUTS's are these
+            st, info = cast("tuple[HMCState, NUTSInfo]", kernel(k, st))
             return st, (st.position, st.logdensity, info.acceptance_rate, info.is_divergent)
 
         _, out = jax.lax.scan(body, state, jax.random.split(ks, num_samples))

@@ -340,7 +340,7 @@ class Param:
     @property
     def batch_size(self) -> int | None:
         """Length of a batched ``value``, or ``None`` for a scalar value."""
-        return None if np.ndim(self.value) == 0 else int(np.shape(self.value)[0])
+        return None if np.ndim(self.value) == 0 else int(np.asarray(self.value).shape[0])
 
     def __eq__(self, other):
         if not isinstance(other, Param):

@@ -35,6 +35,7 @@ import numpy as np
 
 from ._noise import ar1_log_likelihood, estimate_ar1, segment_starts, white_log_likelihood
 from ._params import LogNormal, Param, Uniform
+from ._results import LeastSquaresResult
 
 __all__ = ["Observation", "Problem", "fit_problem"]
 
@@ -95,6 +96,8 @@ class Observation:
     @property
     def n_valid(self) -> int:
         """Number of valid samples."""
+        if self.mask is None:  # __post_init__ sets it: unreachable
+            raise RuntimeError(f"observation {self.name!r} has no mask")
         return int(self.mask.sum())
 
 
@@ -259,7 +262,7 @@ def _inside(p: Param, x: float) -> Param:
 class ProblemFit:
     """Result of :func:`fit_problem`: the least-squares result and the noise estimates."""
 
-    result: object
+    result: LeastSquaresResult
     problem: Problem
     sigma: dict[str, float]
     rho: dict[str, float]

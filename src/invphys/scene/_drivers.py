@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import NamedTuple
 
+import jax
 import numpy as np
 
 from ..constants import STEFAN_BOLTZMANN
@@ -47,11 +48,12 @@ class PlaneIrradiance(NamedTuple):
     """What one plane receives. [W m⁻²]
 
     ``shortwave``: total shortwave on the plane; ``direct``: its beam part (``None`` when
-    unknown); ``longwave``: long-wave from the sky (and, tilted, the ground)."""
+    unknown); ``longwave``: long-wave from the sky (and, tilted, the ground). NumPy arrays,
+    JAX arrays on a tilted plane (:func:`invphys.models.solar.irradiance_tilted`'s)."""
 
-    shortwave: np.ndarray
-    direct: np.ndarray | None
-    longwave: np.ndarray
+    shortwave: np.ndarray | jax.Array
+    direct: np.ndarray | jax.Array | None
+    longwave: np.ndarray | jax.Array
 
 
 def horizontal_shortwave(
@@ -137,6 +139,11 @@ def plane_irradiance(
     """
     cosz = np.clip(np.cos(zenith), 0.0, None)
     if tilt > 1e-9:
+        if sw.direct_normal is None or sw.diffuse is None:
+            raise ValueError(
+                "plane_irradiance: a tilted plane needs the shortwave's direct-normal and "
+                "diffuse split (logged, or from incoming_radiation model1/model2)"
+            )
         t = solar.irradiance_tilted(
             zenith,
             azimuth,
