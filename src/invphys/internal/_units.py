@@ -72,8 +72,10 @@ class Unit:
         return SI_UNITS[self.kind]
 
     def to_si(self, value):
-        """Convert a value (number or array) to SI."""
-        return np.asarray(value, dtype=float) * self.scale + self.offset
+        """Convert a value (number or array) to SI (one too large for a float becomes ±inf,
+        which the range checks then report)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.asarray(value, dtype=float) * self.scale + self.offset
 
     def difference_to_si(self, value):
         """Convert a *difference* or a spread (σ of a noise model) to SI: scale only."""
@@ -334,7 +336,8 @@ def _hint_for(quantity: Quantity, unit: Unit, bad_si: float) -> str | None:
     for other in _UNIT_LIST:
         if other.kind != quantity.kind or other is unit:
             continue
-        v = raw * other.scale + other.offset
+        with np.errstate(over="ignore", invalid="ignore"):
+            v = raw * other.scale + other.offset
         if quantity.lower <= v <= quantity.upper:
             return f'is the column in {other.name}? then write unit = "{other.name}"'
     return None
