@@ -424,59 +424,11 @@ def least_squares_batch(
     """
     require_x64("least_squares_batch")
     where = "least_squares_batch"
-    if not callable(residuals):
-        raise TypeError(f"{where}: residuals must be callable; got {type(residuals).__name__}")
-    check_loss(loss, f_scale)
-    if nan_policy not in BATCH_NAN_POLICIES:
-        raise ValueError(
-            f"unknown nan_policy {nan_policy!r}; choose one of {', '.join(BATCH_NAN_POLICIES)}"
-        )
-    args = check_args(args, where)
-    space = check_params(params, where, batched=True)
-    if in_axes is None or in_axes == 0:
-        in_axes = (in_axes,) * len(args)
-    in_axes = tuple(in_axes)
-    if len(in_axes) != len(args) or any(a not in (0, None) for a in in_axes):
-        raise ValueError(
-            f"{where}: in_axes must be 0, None or a tuple of 0/None, one per argument "
-            f"({len(args)} args); got {in_axes!r}"
-        )
-    for name, n in (("max_steps", max_steps), ("steps_per_round", steps_per_round)):
-        if not (isinstance(n, int) and n > 0):
-            raise ValueError(f"{where}: {name} must be a positive integer; got {n!r}")
-
-    # batch size from the params and batched args, which must agree
-    sizes = {f"params[{n!r}]": p.batch_size for n, p in params.items() if p.batch_size}
-    for i, (a, ax) in enumerate(zip(args, in_axes, strict=True)):
-        if ax == 0:
-            shp = np.shape(a)
-            if len(shp) == 0:
-                raise ValueError(
-                    f"{where}: args[{i}] is a scalar but in_axes says it is batched; "
-                    "give it in_axes=None"
-                )
-            sizes[f"args[{i}]"] = shp[0]
-    if not sizes:
-        raise ValueError(
-            f"{where}: nothing carries a batch axis; give Param values as (B,) arrays or "
-            "batched args (or use least_squares for one problem)"
-        )
-    if len(set(sizes.values())) > 1:
-        raise ValueError(
-            f"{where}: batch sizes disagree: " + ", ".join(f"{k} has {v}" for k, v in sizes.items())
-        )
-    bsz = next(iter(sizes.values()))
-
-    def col(name):
-        v = params[name].value
-        return np.broadcast_to(np.asarray(v, dtype=float), (bsz,))
-
-    x0 = {n: col(n) for n in space.names}
-    z0 = np.stack(
-        [np.asarray(space.params[n].to_unconstrained(jnp.asarray(x0[n]))) for n in space.free],
-        axis=1,
+    args, space, in_axes = _check_inputs(
+        residuals, params, args, in_axes, loss, f_scale, nan_policy, max_steps, steps_per_round
     )
-    fixed = np.stack([x0[n] for n in space.fixed], axis=1) if space.fixed else np.zeros((bsz, 0))
+    bsz = _batch_size(params, args, in_axes, where)
+    z0, fixed = _starts(params, space, bsz)
     args_j = tuple(jnp.asarray(a) for a in args)
 
     weighted = sigma is not None
@@ -499,7 +451,105 @@ def least_squares_batch(
         gtol=float(gtol),
         rcond=float(rcond),
     )
-    # initial residuals of every problem (one vmapped, cached evaluation)
+    r0 = _initial_residuals(cfg, space, z0, fixed, args_j, where)
+    m = r0.shape[1]
+    mask, status, n_valid = _masks_and_status(r0, args, in_axes, nan_policy, space.n_free, where)
+    w = _weights(sigma, bsz, m, where) if weighted else None
+
+    fit_idx = np.flatnonzero(status < 0)
+    mask_j = jnp.asarray(mask)
+    fixed_j = jnp.asarray(fixed)
+    end, n_rounds = _solve(
+        cfg, z0, fixed_j, mask_j, w, args_j, fit_idx, chunk_size, max_steps, steps_per_round
+    )
+    status[fit_idx] = _fitted_status(end["code"][fit_idx], end["finite"][fit_idx])
+
+    # covariance and statistics (all problems at once; unfitted ones are discarded)
+    fin = _final_batch(
+        cfg,
+        jnp.asarray(end["z"]),
+        fixed_j,
+        mask_j,
+        w,
+        jnp.asarray(n_valid),
+        args_j,
+    )
+    fin = jax.device_get(fin)
+    return _result(space, fin, fixed, status, n_valid, end["steps"], weighted, n_rounds)
+
+
+def _check_inputs(
+    residuals, params, args, in_axes, loss, f_scale, nan_policy, max_steps, steps_per_round
+):
+    """The checked ``args``, the parameter space and ``in_axes`` as one entry per argument."""
+    where = "least_squares_batch"
+    if not callable(residuals):
+        raise TypeError(f"{where}: residuals must be callable; got {type(residuals).__name__}")
+    check_loss(loss, f_scale)
+    if nan_policy not in BATCH_NAN_POLICIES:
+        raise ValueError(
+            f"unknown nan_policy {nan_policy!r}; choose one of {', '.join(BATCH_NAN_POLICIES)}"
+        )
+    args = check_args(args, where)
+    space = check_params(params, where, batched=True)
+    if in_axes is None or in_axes == 0:
+        in_axes = (in_axes,) * len(args)
+    in_axes = tuple(in_axes)
+    if len(in_axes) != len(args) or any(a not in (0, None) for a in in_axes):
+        raise ValueError(
+            f"{where}: in_axes must be 0, None or a tuple of 0/None, one per argument "
+            f"({len(args)} args); got {in_axes!r}"
+        )
+    for name, n in (("max_steps", max_steps), ("steps_per_round", steps_per_round)):
+        if not (isinstance(n, int) and n > 0):
+            raise ValueError(f"{where}: {name} must be a positive integer; got {n!r}")
+    return args, space, in_axes
+
+
+def _batch_size(params, args, in_axes, where) -> int:
+    """The batch size from the params and batched args, which must agree."""
+    sizes = {f"params[{n!r}]": p.batch_size for n, p in params.items() if p.batch_size}
+    for i, (a, ax) in enumerate(zip(args, in_axes, strict=True)):
+        if ax == 0:
+            shp = np.shape(a)
+            if len(shp) == 0:
+                raise ValueError(
+                    f"{where}: args[{i}] is a scalar but in_axes says it is batched; "
+                    "give it in_axes=None"
+                )
+            sizes[f"args[{i}]"] = shp[0]
+    if not sizes:
+        raise ValueError(
+            f"{where}: nothing carries a batch axis; give Param values as (B,) arrays or "
+            "batched args (or use least_squares for one problem)"
+        )
+    if len(set(sizes.values())) > 1:
+        raise ValueError(
+            f"{where}: batch sizes disagree: " + ", ".join(f"{k} has {v}" for k, v in sizes.items())
+        )
+    return next(iter(sizes.values()))
+
+
+def _starts(params, space: ParamSpace, bsz: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per problem: the free parameters' unconstrained starts ``(B, p)`` and the fixed
+    parameters' values ``(B, n_fixed)``."""
+
+    def col(name):
+        v = params[name].value
+        return np.broadcast_to(np.asarray(v, dtype=float), (bsz,))
+
+    x0 = {n: col(n) for n in space.names}
+    z0 = np.stack(
+        [np.asarray(space.params[n].to_unconstrained(jnp.asarray(x0[n]))) for n in space.free],
+        axis=1,
+    )
+    fixed = np.stack([x0[n] for n in space.fixed], axis=1) if space.fixed else np.zeros((bsz, 0))
+    return z0, fixed
+
+
+def _initial_residuals(cfg: _Config, space, z0, fixed, args_j, where) -> np.ndarray:
+    """The ``(B, m)`` residuals of every problem at its start (one vmapped, cached
+    evaluation), checked to be one non-empty 1-D array per problem."""
     r0 = np.asarray(
         call_residuals(
             lambda: _initial_batch(cfg, jnp.asarray(z0), jnp.asarray(fixed), args_j),
@@ -512,9 +562,16 @@ def least_squares_batch(
             f"{where}: residuals must return a 1-D array per problem; got shape "
             f"{r0.shape[1:]} (return jnp.ravel(...) of your residuals)"
         )
-    m = r0.shape[1]
-    if m == 0:
+    if r0.shape[1] == 0:
         raise ValueError(f"{where}: residuals returned an empty array; nothing to fit")
+    return r0
+
+
+def _masks_and_status(r0, args, in_axes, nan_policy, p, where):
+    """Per problem, from the starting residuals and ``nan_policy``: the mask of residuals
+    used ``(B, m)``, the status of the problems not fitted (``-1``: to be fitted) and the
+    number of residuals used."""
+    bsz, m = r0.shape
     finite = np.isfinite(r0)
     data_nan = np.zeros(bsz, dtype=bool)
     for a, ax in zip(args, in_axes, strict=True):
@@ -541,34 +598,42 @@ def least_squares_batch(
         mask = finite.copy()
         status[bad_lane & ~data_nan] = BatchStatus.NAN_AT_START
     n_valid = mask.sum(axis=1)
-    p = space.n_free
     pending = status < 0
     status[pending & (n_valid == 0)] = BatchStatus.NAN_DATA
     status[(status < 0) & (n_valid < p)] = BatchStatus.TOO_FEW_DATA
+    return mask, status, n_valid
 
-    w = None
-    if weighted:
-        s = np.asarray(sigma, dtype=float)
-        if s.ndim == 2:
-            if s.shape != (bsz, m):
-                raise ValueError(f"{where}: sigma of shape {s.shape} must be (B, m) = {(bsz, m)}")
-        elif s.ndim <= 1:
-            s = np.broadcast_to(s, (m,))
-            s = np.broadcast_to(s, (bsz, m))
-        if not np.all(np.isfinite(s) & (s > 0)):
-            raise ValueError(f"{where}: sigma must be positive and finite")
-        w = jnp.asarray(1.0 / s)
 
-    fit_idx = np.flatnonzero(status < 0)
+def _weights(sigma, bsz: int, m: int, where):
+    """``1 / sigma`` as a ``(B, m)`` array, ``sigma`` checked."""
+    s = np.asarray(sigma, dtype=float)
+    if s.ndim == 2:
+        if s.shape != (bsz, m):
+            raise ValueError(f"{where}: sigma of shape {s.shape} must be (B, m) = {(bsz, m)}")
+    elif s.ndim <= 1:
+        s = np.broadcast_to(s, (m,))
+        s = np.broadcast_to(s, (bsz, m))
+    if not np.all(np.isfinite(s) & (s > 0)):
+        raise ValueError(f"{where}: sigma must be positive and finite")
+    return jnp.asarray(1.0 / s)
+
+
+def _solve(cfg, z0, fixed_j, mask_j, w, args_j, fit_idx, chunk_size, max_steps, steps_per_round):
+    """Run the LM rounds over the problems ``fit_idx``, in chunks of at most ``chunk_size``.
+
+    Returns the end state of every problem (``z``, ``code``, ``steps``, ``finite``; the
+    problems not fitted keep their start, code 0 and no steps) and the number of rounds run.
+    """
+    bsz = z0.shape[0]
     cap = bsz if chunk_size is None else int(chunk_size)
-    z_end = np.array(z0, dtype=float)
-    code_end = np.zeros(bsz, dtype=int)
-    steps_end = np.zeros(bsz, dtype=int)
-    finite_start = np.ones(bsz, dtype=bool)
+    end = {
+        "z": np.array(z0, dtype=float),
+        "code": np.zeros(bsz, dtype=int),
+        "steps": np.zeros(bsz, dtype=int),
+        "finite": np.ones(bsz, dtype=bool),
+    }
     n_rounds = 0
     max_rounds = math.ceil(max_steps / steps_per_round)
-    mask_j = jnp.asarray(mask)
-    fixed_j = jnp.asarray(fixed)
     for c0 in range(0, fit_idx.size, cap):
         chunk = fit_idx[c0 : c0 + cap]
         size = chunk.size if chunk_size is None else cap
@@ -579,57 +644,81 @@ def least_squares_batch(
             fixed_j[sel],
             mask_j[sel],
             None if w is None else w[sel],
-            _take_args(args_j, in_axes, sel),
+            _take_args(args_j, cfg.in_axes, sel),
         )
         state = jax.device_get(state)
-        lanes = np.arange(chunk.size)  # positions in `chunk` still running
-        for _ in range(max_rounds):
-            running = lanes[np.asarray(state["code"])[lanes] == _RUNNING]
-            if running.size == 0:
-                break
-            n_rounds += 1
-            bsel = _bucket(running.size, size)
-            pos = np.concatenate([running, np.full(bsel - running.size, running[0])])
-            gsel = chunk[pos]
-            sub = _take(state, pos)
-            sub = _round_batch(
-                cfg,
-                sub,
-                fixed_j[gsel],
-                mask_j[gsel],
-                None if w is None else w[gsel],
-                _take_args(args_j, in_axes, gsel),
-            )
-            sub = jax.device_get(sub)
-            k = running.size
-            for key in state:
-                state[key] = np.array(state[key])
-                state[key][running] = np.asarray(sub[key])[:k]
-            lanes = running
-        z_end[chunk] = np.asarray(state["z"])[: chunk.size]
-        code_end[chunk] = np.asarray(state["code"])[: chunk.size]
-        steps_end[chunk] = np.asarray(state["steps"])[: chunk.size]
-        finite_start[chunk] = np.asarray(state["finite"])[: chunk.size]
+        state, rounds = _run_rounds(cfg, state, chunk, size, max_rounds, fixed_j, mask_j, w, args_j)
+        n_rounds += rounds
+        for key in end:
+            end[key][chunk] = np.asarray(state[key])[: chunk.size]
+    return end, n_rounds
 
-    # statuses of the fitted problems
-    conv = code_end[fit_idx] == _CONVERGED
-    stalled = code_end[fit_idx] == _STALLED
+
+def _run_rounds(cfg, state, chunk, size, max_rounds, fixed_j, mask_j, w, args_j):
+    """Up to ``max_rounds`` rounds over one chunk, each on its still-running problems
+    gathered into a bucket-sized batch; the chunk's state and the number of rounds run."""
+    n_rounds = 0
+    lanes = np.arange(chunk.size)  # positions in `chunk` still running
+    for _ in range(max_rounds):
+        running = lanes[np.asarray(state["code"])[lanes] == _RUNNING]
+        if running.size == 0:
+            break
+        n_rounds += 1
+        bsel = _bucket(running.size, size)
+        pos = np.concatenate([running, np.full(bsel - running.size, running[0])])
+        gsel = chunk[pos]
+        sub = _take(state, pos)
+        sub = _round_batch(
+            cfg,
+            sub,
+            fixed_j[gsel],
+            mask_j[gsel],
+            None if w is None else w[gsel],
+            _take_args(args_j, cfg.in_axes, gsel),
+        )
+        sub = jax.device_get(sub)
+        k = running.size
+        for key in state:
+            state[key] = np.array(state[key])
+            state[key][running] = np.asarray(sub[key])[:k]
+        lanes = running
+    return state, n_rounds
+
+
+def _fitted_status(code: np.ndarray, finite_start: np.ndarray) -> np.ndarray:
+    """The statuses of the fitted problems from their end codes."""
+    conv = code == _CONVERGED
+    stalled = code == _STALLED
     st = np.where(conv, BatchStatus.OK, BatchStatus.NOT_CONVERGED)
     st = np.where(stalled, BatchStatus.STALLED, st)
-    st = np.where(~finite_start[fit_idx], BatchStatus.NAN_AT_START, st)
-    status[fit_idx] = st
+    return np.where(~finite_start, BatchStatus.NAN_AT_START, st)
 
-    # covariance and statistics (all problems at once; unfitted ones are discarded)
-    fin = _final_batch(
-        cfg,
-        jnp.asarray(z_end),
-        fixed_j,
-        mask_j,
-        w,
-        jnp.asarray(n_valid),
-        args_j,
-    )
-    fin = jax.device_get(fin)
+
+def _at_bound(space: ParamSpace, x: np.ndarray) -> dict[str, np.ndarray]:
+    """Per free parameter: which problems' values lie within 1e-6 (of the bound interval,
+    or of the value's magnitude) of a bound."""
+    at_bound = {}
+    for j, n in enumerate(space.free):
+        q = space.params[n]
+        xv = x[:, j]
+        hit = np.zeros(x.shape[0], dtype=bool)
+        if q.lower is not None and q.upper is not None:
+            scale = q.upper - q.lower
+        else:
+            scale = np.maximum(np.abs(xv), 1.0)
+        with np.errstate(invalid="ignore"):
+            if q.lower is not None:
+                hit |= xv - q.lower <= 1e-6 * scale
+            if q.upper is not None:
+                hit |= q.upper - xv <= 1e-6 * scale
+        at_bound[n] = hit
+    return at_bound
+
+
+def _result(space, fin, fixed, status, n_valid, steps, weighted, n_rounds) -> BatchResult:
+    """The :class:`BatchResult` from the final statistics ``fin`` (``status`` is updated:
+    SINGULAR where a converged problem's Jacobian is rank-deficient)."""
+    bsz = status.shape[0]
     x = np.array(fin["x"])
     cov = np.array(fin["cov"])
     singular = np.asarray(fin["singular"])
@@ -656,21 +745,7 @@ def least_squares_batch(
         stderr[n] = np.full(bsz, np.nan)
     values = {n: values[n] for n in space.names}
     stderr = {n: stderr[n] for n in space.names}
-    at_bound = {}
-    for j, n in enumerate(space.free):
-        q = space.params[n]
-        xv = x[:, j]
-        hit = np.zeros(bsz, dtype=bool)
-        if q.lower is not None and q.upper is not None:
-            scale = q.upper - q.lower
-        else:
-            scale = np.maximum(np.abs(xv), 1.0)
-        with np.errstate(invalid="ignore"):
-            if q.lower is not None:
-                hit |= xv - q.lower <= 1e-6 * scale
-            if q.upper is not None:
-                hit |= q.upper - xv <= 1e-6 * scale
-        at_bound[n] = hit
+    at_bound = _at_bound(space, x)
     chi2 = np.where(no_values, np.nan, np.asarray(fin["chi2"]))
     redchi = np.where(no_values, np.nan, np.asarray(fin["redchi"]))
     rmse = np.where(no_values, np.nan, np.asarray(fin["rmse"]))
@@ -687,7 +762,7 @@ def least_squares_batch(
         free=space.free,
         units=MappingProxyType(space.units()),
         n_valid=n_valid,
-        n_steps=steps_end,
+        n_steps=steps,
         chi2=chi2,
         redchi=redchi,
         rmse=rmse,
