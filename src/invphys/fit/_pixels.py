@@ -212,6 +212,62 @@ def _pixel_values(p: Param, ny: int, nx: int, name: str) -> np.ndarray:
     )
 
 
+def _check_call(drivers, observation, time_step, sensor, dtype, chunk_size):
+    """The checked library call of :func:`fit_pixels`: ``time_step`` and ``chunk_size`` as
+    numbers and the observation as a ``(n, ny, nx)`` array with one driver value per frame."""
+    if sensor not in VIDEO_SENSOR_KINDS:
+        raise ValueError(
+            f"fit_pixels: sensor = {sensor!r}; expected one of {', '.join(VIDEO_SENSOR_KINDS)}"
+        )
+    if dtype not in ("float64", "float32"):
+        raise ValueError(f"fit_pixels: dtype = {dtype!r}; expected 'float64' or 'float32'")
+    time_step = float(time_step)
+    if not time_step > 0:
+        raise ValueError(f"fit_pixels: time_step = {time_step!r}; expected a positive number [s]")
+    chunk_size = int(chunk_size)
+    if chunk_size < 1:
+        raise ValueError(f"fit_pixels: chunk_size = {chunk_size}; expected ≥ 1")
+    obs = np.asarray(observation)
+    if obs.ndim != 3:
+        raise ValueError(f"fit_pixels: observation has shape {obs.shape}; expected (time, y, x)")
+    n, ny, nx = obs.shape
+    lengths = {f: len(np.asarray(v)) for f, v in drivers._asdict().items() if v is not None}
+    bad = {f: m for f, m in lengths.items() if m != n}
+    if bad:
+        raise ValueError(
+            f"fit_pixels: the video has {n} frames but drivers {bad} (name: length) do not; "
+            "expected one driver value per frame"
+        )
+    return time_step, chunk_size, obs
+
+
+def _prepass(flat, idx_sel, dead_tolerance, saturation, status, n_sat) -> np.ndarray:
+    """Mark the dead pixels among ``idx_sel`` in ``status`` and count each one's saturated
+    frames in ``n_sat``; the pixels left to fit (flat indices).
+
+    The ``(n, npix)`` stack ``flat`` is read in blocks of about ``_PREPASS_BYTES`` of float64
+    whatever the frame count: the copy and its temporaries stay small next to the stack
+    (65 536 pixels x 760 frames were 0.8 GB).
+    """
+    n = flat.shape[0]
+    todo = []
+    block_px = max(1, _PREPASS_BYTES // (8 * max(n, 1)))
+    for lo in range(0, idx_sel.size, block_px):
+        ii = idx_sel[lo : lo + block_px]
+        block = flat[:, ii]
+        finite = np.isfinite(block)
+        with np.errstate(invalid="ignore"):
+            hi_ = np.where(finite, block, -np.inf).max(axis=0)
+            lo_ = np.where(finite, block, np.inf).min(axis=0)
+        dead = finite.any(axis=0) & (hi_ - lo_ <= dead_tolerance)
+        status[ii[dead]] = PixelStatus.DEAD
+        if saturation is not None:
+            with np.errstate(invalid="ignore"):
+                n_sat[ii] = (finite & (block >= saturation)).sum(axis=0)
+        todo.append(ii[~dead])
+    return np.concatenate(todo) if todo else np.zeros(0, int)
+
+
 def fit_pixels(
     drivers: Any,
     observation: VideoArray | None = None,
@@ -360,29 +416,10 @@ def fit_pixels(
             "fit_pixels: give drivers, observation (time, y, x), time_step= and params= "
             "(or a loaded Run as the only argument)"
         )
-    if sensor not in VIDEO_SENSOR_KINDS:
-        raise ValueError(
-            f"fit_pixels: sensor = {sensor!r}; expected one of {', '.join(VIDEO_SENSOR_KINDS)}"
-        )
-    if dtype not in ("float64", "float32"):
-        raise ValueError(f"fit_pixels: dtype = {dtype!r}; expected 'float64' or 'float32'")
-    time_step = float(time_step)
-    if not time_step > 0:
-        raise ValueError(f"fit_pixels: time_step = {time_step!r}; expected a positive number [s]")
-    chunk_size = int(chunk_size)
-    if chunk_size < 1:
-        raise ValueError(f"fit_pixels: chunk_size = {chunk_size}; expected ≥ 1")
-    obs = np.asarray(observation)
-    if obs.ndim != 3:
-        raise ValueError(f"fit_pixels: observation has shape {obs.shape}; expected (time, y, x)")
+    time_step, chunk_size, obs = _check_call(
+        drivers, observation, time_step, sensor, dtype, chunk_size
+    )
     n, ny, nx = obs.shape
-    lengths = {f: len(np.asarray(v)) for f, v in drivers._asdict().items() if v is not None}
-    bad = {f: m for f, m in lengths.items() if m != n}
-    if bad:
-        raise ValueError(
-            f"fit_pixels: the video has {n} frames but drivers {bad} (name: length) do not; "
-            "expected one driver value per frame"
-        )
     model = (
         ThermalModel(conduction="interior_node", newton_iterations=4) if model is None else model
     )
@@ -410,25 +447,7 @@ def fit_pixels(
             vals[k][:] = starts[k]
 
     # dead pixels (constant finite series) and saturation, over the selected pixels
-    idx_sel = np.flatnonzero(sel)
-    todo = []
-    # blocks of about _PREPASS_BYTES of float64 whatever the frame count: the copy and its
-    # temporaries stay small next to the stack (65 536 pixels x 760 frames were 0.8 GB)
-    block_px = max(1, _PREPASS_BYTES // (8 * max(n, 1)))
-    for lo in range(0, idx_sel.size, block_px):
-        ii = idx_sel[lo : lo + block_px]
-        block = flat[:, ii]
-        finite = np.isfinite(block)
-        with np.errstate(invalid="ignore"):
-            hi_ = np.where(finite, block, -np.inf).max(axis=0)
-            lo_ = np.where(finite, block, np.inf).min(axis=0)
-        dead = finite.any(axis=0) & (hi_ - lo_ <= dead_tolerance)
-        status[ii[dead]] = PixelStatus.DEAD
-        if saturation is not None:
-            with np.errstate(invalid="ignore"):
-                n_sat[ii] = (finite & (block >= saturation)).sum(axis=0)
-        todo.append(ii[~dead])
-    todo = np.concatenate(todo) if todo else np.zeros(0, int)
+    todo = _prepass(flat, np.flatnonzero(sel), dead_tolerance, saturation, status, n_sat)
 
     n_chunks = 0
     for lo in range(0, todo.size, chunk_size):
