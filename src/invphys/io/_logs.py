@@ -288,12 +288,9 @@ def _parse_times(
     key,
     row_word: str,
 ) -> pd.DatetimeIndex:
-    def where(i):
-        return dict(line=int(lines[i])) if row_word == "line" else {}
-
-    def at(i):
-        return "" if row_word == "line" else f" at row {int(lines[i])}"
-
+    """A log's time column as a strictly increasing UTC ``DatetimeIndex`` (module docstring,
+    Timestamps); each problem is a :class:`TimeError` naming the record's line or row."""
+    tc = _TimeColumn(raw, path, column, lines, key, row_word)
     if isinstance(raw.dtype, pd.DatetimeTZDtype):
         idx = pd.DatetimeIndex(raw).tz_convert("UTC")
         aware = True
@@ -301,147 +298,190 @@ def _parse_times(
         idx = pd.DatetimeIndex(raw)
         aware = False
     elif time_format == "unix":
-        vals = _numeric(
-            raw,
-            path=path,
-            column=column,
-            lines=lines,
-            key=key,
-            decimal=".",
-            missing=(),
-            row_word=row_word,
-        )
-        if np.isnan(vals).any():
-            i = int(np.flatnonzero(np.isnan(vals))[0])
-            raise TimeError(
-                "missing timestamp",
-                file=path,
-                column=column,
-                key=key,
-                **where(i),
-                expected="seconds since 1970-01-01 UTC",
-                found="an empty cell" + at(i),
-            )
-        idx = pd.DatetimeIndex(pd.to_datetime(vals, unit="s", utc=True))
+        idx = _unix_times(tc)
         aware = True
     else:
-        s = raw.astype("string").str.strip()
-        empty = (s.isna() | (s == "")).to_numpy()
-        if empty.any():
-            i = int(np.flatnonzero(empty)[0])
-            raise TimeError(
-                "missing timestamp",
-                file=path,
-                column=column,
-                key=key,
-                **where(i),
-                expected="a date and time",
-                found="an empty cell" + at(i),
-            )
-        iso = time_format == "iso"
-        has_offset = (
-            s.str.contains(_OFFSET_RE.pattern, regex=True).to_numpy()
-            if iso
-            else np.full(len(s), "%z" in time_format or "%Z" in time_format)
-        )
-        if iso and has_offset.any() and not has_offset.all():
-            i = int(np.flatnonzero(has_offset != has_offset[0])[0])
-            raise TimeError(
-                "timestamps mix local times with and without a UTC offset",
-                file=path,
-                column=column,
-                key=key,
-                **where(i),
-                expected="every timestamp with an offset, or none"
-                if has_offset[0]
-                else "no offset (as on the first row)",
-                found=f"{raw.iloc[i]!r}" + at(i),
-            )
-        aware = bool(has_offset.all())
-        fmt = "ISO8601" if iso else time_format
-        try:
-            parsed = pd.to_datetime(
-                s.to_numpy(dtype=object), format=fmt, errors="coerce", utc=aware
-            )
-        except (ValueError, TypeError) as e:
-            raise TimeError(
-                "cannot parse timestamps",
-                file=path,
-                column=column,
-                key=key,
-                expected=f"format {time_format!r}",
-                found=str(e),
-            ) from None
-        parsed = pd.DatetimeIndex(parsed)
-        nat = np.asarray(parsed.isna())
-        if nat.any():
-            i = int(np.flatnonzero(nat)[0])
-            raise TimeError(
-                "cannot parse timestamp",
-                file=path,
-                column=column,
-                key=key,
-                **where(i),
-                expected="ISO 8601 (e.g. 2016-01-01T07:00:00-07:00)"
-                if iso
-                else f"the format {time_format!r}",
-                found=f"{raw.iloc[i]!r}" + at(i),
-            )
-        idx = parsed
+        idx, aware = _text_times(tc, time_format)
     if not aware:
-        if timezone is None:
-            raise TimeError(
-                "timestamps have no timezone",
-                file=path,
-                column=column,
-                key=key,
-                **where(0),
-                expected="an ISO 8601 UTC offset in the log (e.g. 2016-01-01T00:00Z, "
-                "...T00:00-07:00) or a timezone in the run file ([site] timezone or "
-                "[logs.NAME] timezone)",
-                found=f"{raw.iloc[0]!r}" + at(0),
-            )
-        loc = idx.tz_localize(timezone, ambiguous="NaT", nonexistent="NaT")
-        nat = np.asarray(loc.isna())
-        if nat.any():
-            i = int(np.flatnonzero(nat)[0])
-            raise TimeError(
-                "local time is ambiguous or does not exist (daylight-saving change)",
-                file=path,
-                column=column,
-                key=timezone_key or key,
-                **where(i),
-                expected=f"a time that exists once in {timezone}; log in UTC or with offsets",
-                found=f"{raw.iloc[i]!r}" + at(i),
-            )
-        idx = loc.tz_convert("UTC")
+        idx = _localise(tc, idx, timezone, timezone_key)
     idx = pd.DatetimeIndex(idx, name="time").as_unit("ns")
-    # strictly increasing
+    _check_increasing(tc, idx)
+    return idx
+
+
+@dataclasses.dataclass(frozen=True)
+class _TimeColumn:
+    """A log's time column and where its records are, for the messages of
+    :func:`_parse_times`: CSV names each record's file line, the other formats its row."""
+
+    raw: pd.Series
+    path: Path
+    column: str
+    lines: np.ndarray
+    key: str | None
+    row_word: str
+
+    def where(self, i) -> dict:
+        """The ``line=`` of record ``i`` for the error (CSV), else nothing."""
+        return dict(line=int(self.lines[i])) if self.row_word == "line" else {}
+
+    def at(self, i) -> str:
+        """``" at row N"`` for record ``i`` in a message (CSV: empty; the line is the error's)."""
+        return "" if self.row_word == "line" else f" at row {int(self.lines[i])}"
+
+
+def _unix_times(tc: _TimeColumn) -> pd.DatetimeIndex:
+    """Seconds since 1970-01-01 UTC → UTC times; an empty cell is an error."""
+    vals = _numeric(
+        tc.raw,
+        path=tc.path,
+        column=tc.column,
+        lines=tc.lines,
+        key=tc.key,
+        decimal=".",
+        missing=(),
+        row_word=tc.row_word,
+    )
+    if np.isnan(vals).any():
+        i = int(np.flatnonzero(np.isnan(vals))[0])
+        raise TimeError(
+            "missing timestamp",
+            file=tc.path,
+            column=tc.column,
+            key=tc.key,
+            **tc.where(i),
+            expected="seconds since 1970-01-01 UTC",
+            found="an empty cell" + tc.at(i),
+        )
+    return pd.DatetimeIndex(pd.to_datetime(vals, unit="s", utc=True))
+
+
+def _text_times(tc: _TimeColumn, time_format: str) -> tuple[pd.DatetimeIndex, bool]:
+    """Timestamp texts (ISO 8601 or a ``strftime`` format) → times, and whether they carry
+    a UTC offset (then they are in UTC); empty, unparsable or mixed cells are errors."""
+    raw, path, column, key = tc.raw, tc.path, tc.column, tc.key
+    s = raw.astype("string").str.strip()
+    empty = (s.isna() | (s == "")).to_numpy()
+    if empty.any():
+        i = int(np.flatnonzero(empty)[0])
+        raise TimeError(
+            "missing timestamp",
+            file=path,
+            column=column,
+            key=key,
+            **tc.where(i),
+            expected="a date and time",
+            found="an empty cell" + tc.at(i),
+        )
+    iso = time_format == "iso"
+    has_offset = (
+        s.str.contains(_OFFSET_RE.pattern, regex=True).to_numpy()
+        if iso
+        else np.full(len(s), "%z" in time_format or "%Z" in time_format)
+    )
+    if iso and has_offset.any() and not has_offset.all():
+        i = int(np.flatnonzero(has_offset != has_offset[0])[0])
+        raise TimeError(
+            "timestamps mix local times with and without a UTC offset",
+            file=path,
+            column=column,
+            key=key,
+            **tc.where(i),
+            expected="every timestamp with an offset, or none"
+            if has_offset[0]
+            else "no offset (as on the first row)",
+            found=f"{raw.iloc[i]!r}" + tc.at(i),
+        )
+    aware = bool(has_offset.all())
+    fmt = "ISO8601" if iso else time_format
+    try:
+        parsed = pd.to_datetime(s.to_numpy(dtype=object), format=fmt, errors="coerce", utc=aware)
+    except (ValueError, TypeError) as e:
+        raise TimeError(
+            "cannot parse timestamps",
+            file=path,
+            column=column,
+            key=key,
+            expected=f"format {time_format!r}",
+            found=str(e),
+        ) from None
+    parsed = pd.DatetimeIndex(parsed)
+    nat = np.asarray(parsed.isna())
+    if nat.any():
+        i = int(np.flatnonzero(nat)[0])
+        raise TimeError(
+            "cannot parse timestamp",
+            file=path,
+            column=column,
+            key=key,
+            **tc.where(i),
+            expected="ISO 8601 (e.g. 2016-01-01T07:00:00-07:00)"
+            if iso
+            else f"the format {time_format!r}",
+            found=f"{raw.iloc[i]!r}" + tc.at(i),
+        )
+    return parsed, aware
+
+
+def _localise(tc: _TimeColumn, idx, timezone, timezone_key) -> pd.DatetimeIndex:
+    """Naive local times → UTC in ``timezone``; no timezone, or a time that is ambiguous or
+    does not exist there, is an error."""
+    raw = tc.raw
+    if timezone is None:
+        raise TimeError(
+            "timestamps have no timezone",
+            file=tc.path,
+            column=tc.column,
+            key=tc.key,
+            **tc.where(0),
+            expected="an ISO 8601 UTC offset in the log (e.g. 2016-01-01T00:00Z, "
+            "...T00:00-07:00) or a timezone in the run file ([site] timezone or "
+            "[logs.NAME] timezone)",
+            found=f"{raw.iloc[0]!r}" + tc.at(0),
+        )
+    loc = idx.tz_localize(timezone, ambiguous="NaT", nonexistent="NaT")
+    nat = np.asarray(loc.isna())
+    if nat.any():
+        i = int(np.flatnonzero(nat)[0])
+        raise TimeError(
+            "local time is ambiguous or does not exist (daylight-saving change)",
+            file=tc.path,
+            column=tc.column,
+            key=timezone_key or tc.key,
+            **tc.where(i),
+            expected=f"a time that exists once in {timezone}; log in UTC or with offsets",
+            found=f"{raw.iloc[i]!r}" + tc.at(i),
+        )
+    return loc.tz_convert("UTC")
+
+
+def _check_increasing(tc: _TimeColumn, idx: pd.DatetimeIndex) -> None:
+    """The first duplicated or unsorted time is an error naming it and its predecessor."""
+    raw, lines, at = tc.raw, tc.lines, tc.at
     ns = idx.asi8
     d = np.diff(ns)
     if (d <= 0).any():
         i = int(np.flatnonzero(d <= 0)[0]) + 1
-        prev = f"line {int(lines[i - 1])}" if row_word == "line" else f"row {int(lines[i - 1])}"
+        prev = f"line {int(lines[i - 1])}" if tc.row_word == "line" else f"row {int(lines[i - 1])}"
         if d[i - 1] == 0:
             raise TimeError(
                 "duplicate timestamp",
-                file=path,
-                column=column,
-                key=key,
-                **where(i),
+                file=tc.path,
+                column=tc.column,
+                key=tc.key,
+                **tc.where(i),
                 expected="strictly increasing times",
                 found=f"{raw.iloc[i]!r}{at(i)}, the same as {prev}",
             )
         raise TimeError(
             "timestamps not in increasing order",
-            file=path,
-            column=column,
-            key=key,
-            **where(i),
+            file=tc.path,
+            column=tc.column,
+            key=tc.key,
+            **tc.where(i),
             expected=f"a time after {prev}'s {idx[i - 1].isoformat()}",
             found=f"{raw.iloc[i]!r}{at(i)} ({idx[i].isoformat()})",
         )
-    return idx
 
 
 # --------------------------------------------------------------------------------------------
@@ -501,66 +541,8 @@ def read_log(
         With the file, the line and what was expected and found.
     """
     fmt = format
-    warnings: list[str] = []
     if fmt in ("surfrad", "bsrn"):
-        if fmt == "surfrad":
-            from ._surfrad import SURFRAD_COLUMNS as mapping
-            from ._surfrad import read_surfrad as reader
-
-            label, what = "SURFRAD", "SURFRAD file"
-        else:
-            from ._bsrn import BSRN_COLUMNS as mapping
-            from ._bsrn import read_bsrn as reader
-
-            label, what = "BSRN", "BSRN file"
-        if path is not None:
-            path = Path(path)
-            _check_file(path, what, key)
-        try:
-            df = reader(path)
-        except InputError as e:
-            if key is not None and e.key is None:
-                e.key = key
-                e.args = (e._format(),)
-            raise
-        except (ValueError, FileNotFoundError) as e:
-            raise LogError(str(e), key=key) from None
-        src = Path(df.attrs["source"])
-        if fmt == "surfrad":
-            lines = np.arange(3, len(df) + 3, dtype=np.int64)  # two header lines
-        else:
-            lines = np.asarray(df.attrs["lines"], dtype=np.int64)
-        time = pd.DatetimeIndex(df.index, name="time").as_unit("ns")
-        out = {}
-        for name, req in columns.items():
-            col = mapping.get(req.column, req.column)
-            if col not in df.columns:
-                raise _missing_column(src, req.column, list(mapping) + list(df.columns), req.key)
-            q = QUANTITIES[req.quantity]
-            unit = get_unit(q_si := _si_name(q.kind))
-            if req.unit is not None and get_unit(req.unit, q.kind, key=req.key).name != q_si:
-                raise InputError(
-                    f"{label} columns are read in SI units",
-                    file=src,
-                    key=req.key,
-                    expected=f'no unit, or unit = "{q_si}"',
-                    found=f'"{req.unit}"',
-                )
-            v, w = check_range(
-                df[col].to_numpy(dtype=float),
-                req.quantity,
-                unit,
-                file=src,
-                column=req.column,
-                key=req.key,
-                lines=lines,
-            )
-            warnings += w
-            out[name] = v
-        return LogTable(
-            src, time, out, lines, tuple(warnings), file_sha256(src), df.attrs.get("site")
-        )
-
+        return _read_station_log(fmt, path, columns, key)
     if path is None:
         raise LogError("a log needs a path", key=key, expected='path = "FILE"', found="none")
     path = Path(path)
@@ -578,26 +560,7 @@ def read_log(
         row_word = "line"
     elif fmt == "parquet":
         _check_file(path, "log file", key)
-        try:
-            df = pd.read_parquet(path)
-        except Exception as e:  # noqa: BLE001 - pyarrow raises many types for a bad file
-            raise LogError(
-                "not a readable Parquet file",
-                file=path,
-                key=key,
-                expected="a Parquet file",
-                found=f"{type(e).__name__}: {e}",
-            ) from None
-        if isinstance(df.index, pd.DatetimeIndex) and time_column not in df.columns:
-            df = df.reset_index(
-                names=time_column if df.index.name in (None, time_column) else df.index.name
-            )
-        df.columns = [str(c) for c in df.columns]
-        df = df.reset_index(drop=True)
-        if len(df) == 0:
-            raise LogError(
-                "log has no data rows", file=path, key=key, expected="data rows", found="0 rows"
-            )
+        df = _read_parquet_table(path, time_column, key)
         lines = np.arange(1, len(df) + 1, dtype=np.int64)
         row_word = "row"
     else:  # pragma: no cover - the run-file schema restricts it
@@ -626,43 +589,137 @@ def read_log(
         key=f"{key} time_column" if key else None,
         row_word=row_word,
     )
+    warnings: list[str] = []
     out = {}
     for name, req in columns.items():
         if req.column not in df.columns:
             raise _missing_column(path, req.column, available, req.key, header_line)
-        q = QUANTITIES[req.quantity]
-        if req.unit is None:
-            raise InputError(
-                "a column needs its unit",
-                file=path,
-                key=req.key,
-                expected=f'unit = "..." ({", ".join(_units_of(q.kind))})',
-                found="none",
-            )
-        unit = get_unit(req.unit, q.kind, key=f"{req.key}.unit" if req.key else None)
-        vals = _numeric(
-            df[req.column],
-            path=path,
-            column=req.column,
-            lines=lines,
-            key=req.key,
-            decimal=decimal,
-            missing=missing,
-            row_word=row_word,
-        )
-        v, w = check_range(
-            unit.to_si(vals),
-            req.quantity,
-            unit,
-            file=path,
-            column=req.column,
-            key=req.key,
-            lines=lines,
-            row_word=row_word,
-        )
+        v, w = _table_column(df, req, path, lines, decimal, missing, row_word)
         warnings += w
         out[name] = v
     return LogTable(path, time, out, lines, tuple(warnings), file_sha256(path))
+
+
+def _read_station_log(fmt: str, path, columns: Mapping[str, ColumnRequest], key) -> LogTable:
+    """A SURFRAD or BSRN file (``path=None``: the embedded one), its columns read in SI
+    units under their station names or the reader's own."""
+    warnings: list[str] = []
+    if fmt == "surfrad":
+        from ._surfrad import SURFRAD_COLUMNS as mapping
+        from ._surfrad import read_surfrad as reader
+
+        label, what = "SURFRAD", "SURFRAD file"
+    else:
+        from ._bsrn import BSRN_COLUMNS as mapping
+        from ._bsrn import read_bsrn as reader
+
+        label, what = "BSRN", "BSRN file"
+    if path is not None:
+        path = Path(path)
+        _check_file(path, what, key)
+    try:
+        df = reader(path)
+    except InputError as e:
+        if key is not None and e.key is None:
+            e.key = key
+            e.args = (e._format(),)
+        raise
+    except (ValueError, FileNotFoundError) as e:
+        raise LogError(str(e), key=key) from None
+    src = Path(df.attrs["source"])
+    if fmt == "surfrad":
+        lines = np.arange(3, len(df) + 3, dtype=np.int64)  # two header lines
+    else:
+        lines = np.asarray(df.attrs["lines"], dtype=np.int64)
+    time = pd.DatetimeIndex(df.index, name="time").as_unit("ns")
+    out = {}
+    for name, req in columns.items():
+        col = mapping.get(req.column, req.column)
+        if col not in df.columns:
+            raise _missing_column(src, req.column, list(mapping) + list(df.columns), req.key)
+        q = QUANTITIES[req.quantity]
+        unit = get_unit(q_si := _si_name(q.kind))
+        if req.unit is not None and get_unit(req.unit, q.kind, key=req.key).name != q_si:
+            raise InputError(
+                f"{label} columns are read in SI units",
+                file=src,
+                key=req.key,
+                expected=f'no unit, or unit = "{q_si}"',
+                found=f'"{req.unit}"',
+            )
+        v, w = check_range(
+            df[col].to_numpy(dtype=float),
+            req.quantity,
+            unit,
+            file=src,
+            column=req.column,
+            key=req.key,
+            lines=lines,
+        )
+        warnings += w
+        out[name] = v
+    return LogTable(src, time, out, lines, tuple(warnings), file_sha256(src), df.attrs.get("site"))
+
+
+def _read_parquet_table(path: Path, time_column: str, key) -> pd.DataFrame:
+    """A Parquet log as a frame with string column names and a plain row index (a time
+    index becomes the time column)."""
+    try:
+        df = pd.read_parquet(path)
+    except Exception as e:  # noqa: BLE001 - pyarrow raises many types for a bad file
+        raise LogError(
+            "not a readable Parquet file",
+            file=path,
+            key=key,
+            expected="a Parquet file",
+            found=f"{type(e).__name__}: {e}",
+        ) from None
+    if isinstance(df.index, pd.DatetimeIndex) and time_column not in df.columns:
+        df = df.reset_index(
+            names=time_column if df.index.name in (None, time_column) else df.index.name
+        )
+    df.columns = [str(c) for c in df.columns]
+    df = df.reset_index(drop=True)
+    if len(df) == 0:
+        raise LogError(
+            "log has no data rows", file=path, key=key, expected="data rows", found="0 rows"
+        )
+    return df
+
+
+def _table_column(df, req: ColumnRequest, path, lines, decimal, missing, row_word):
+    """One requested column of a CSV or Parquet log in SI units, range-checked; the values
+    and the range check's warnings."""
+    q = QUANTITIES[req.quantity]
+    if req.unit is None:
+        raise InputError(
+            "a column needs its unit",
+            file=path,
+            key=req.key,
+            expected=f'unit = "..." ({", ".join(_units_of(q.kind))})',
+            found="none",
+        )
+    unit = get_unit(req.unit, q.kind, key=f"{req.key}.unit" if req.key else None)
+    vals = _numeric(
+        df[req.column],
+        path=path,
+        column=req.column,
+        lines=lines,
+        key=req.key,
+        decimal=decimal,
+        missing=missing,
+        row_word=row_word,
+    )
+    return check_range(
+        unit.to_si(vals),
+        req.quantity,
+        unit,
+        file=path,
+        column=req.column,
+        key=req.key,
+        lines=lines,
+        row_word=row_word,
+    )
 
 
 def _si_name(kind: str) -> str:
