@@ -127,23 +127,10 @@ def _estimates_table(result: dict) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def format_report(result: dict, figures: list[tuple[str, str]] | None = None) -> Document:
-    """Build the report document from a result dictionary.
-
-    Parameters
-    ----------
-    result
-        The content of ``result.json``.
-    figures
-        ``(relative_png_path, caption)`` pairs to include.
-    """
-    title = result.get("title") or "invphys fit report"
-    doc = Document(title)
+def _summary_words(result: dict) -> list[str]:
+    """The sentences of the report's summary: model and data, the fit, the sampling."""
     fit = result.get("fit", {})
     mcmc = result.get("mcmc")
-
-    # -- summary in words ---------------------------------------------------------------
-    doc.heading("Summary")
     words = []
     words.append(
         f"Model: {result.get('model', {}).get('description', 'see the model section')}. "
@@ -184,7 +171,72 @@ def format_report(result: dict, figures: list[tuple[str, str]] | None = None) ->
     noise = fit.get("noise")
     if noise:
         words.append(f"Likelihood: {noise}.")
-    doc.paragraph(" ".join(words))
+    return words
+
+
+def _diagnostics_items(fit: dict, mcmc: dict | None) -> list[str]:
+    """The diagnostics bullets: the best fit, its χ² and criteria, the sampler and verdict."""
+    items = [
+        f"Best fit: {'converged' if fit.get('converged') else 'not converged'} — "
+        f"{fit.get('message', '')}",
+        f"χ² = {_fmt(fit.get('chi2'))}, AIC = {_fmt(fit.get('aic'))}, BIC = {_fmt(fit.get('bic'))}",
+    ]
+    if mcmc and mcmc.get("sampler") == "nuts":
+        items.append(
+            f"Sampler: NUTS (blackjax) — {mcmc.get('chains', '?')} independent chains × "
+            f"{mcmc.get('num_samples', '?')} draws after {mcmc.get('num_warmup', '?')} "
+            f"window-adaptation steps (thinning {mcmc.get('thin', 1)}); mean acceptance "
+            f"probability {_fmt(mcmc.get('acceptance'), 3)}, "
+            f"{mcmc.get('divergences', '?')} divergent transitions."
+        )
+        items.append(f"Verdict: {mcmc.get('verdict', '')}")
+    elif mcmc:
+        items.append(
+            f"Sampler: {mcmc.get('sampler')} — {mcmc.get('ensembles', '?')} independent "
+            f"ensembles × {mcmc.get('walkers', '?')} walkers × {mcmc.get('steps', '?')} steps "
+            f"(burn-in {mcmc.get('burn', '?')}, thinning {mcmc.get('thin', 1)}); "
+            f"acceptance {_fmt(mcmc.get('acceptance'), 3)}."
+        )
+        items.append(f"Verdict: {mcmc.get('verdict', '')}")
+    return items
+
+
+def _chain_rows(mcmc: dict) -> list[list[str]]:
+    """Per parameter: autocorrelation time, chain length in τ, ESS and R-hat."""
+    rows = []
+    for name in mcmc["tau"]:
+        tau = mcmc["tau"].get(name)
+        length = mcmc.get("length_in_tau", {}).get(name)
+        rows.append(
+            [
+                name,
+                _fmt(tau, 3),
+                _fmt(length, 3),
+                _fmt(mcmc.get("ess", {}).get(name), 4),
+                _fmt(mcmc.get("rhat", {}).get(name), 4),
+            ]
+        )
+    return rows
+
+
+def format_report(result: dict, figures: list[tuple[str, str]] | None = None) -> Document:
+    """Build the report document from a result dictionary.
+
+    Parameters
+    ----------
+    result
+        The content of ``result.json``.
+    figures
+        ``(relative_png_path, caption)`` pairs to include.
+    """
+    title = result.get("title") or "invphys fit report"
+    doc = Document(title)
+    fit = result.get("fit", {})
+    mcmc = result.get("mcmc")
+
+    # -- summary in words ---------------------------------------------------------------
+    doc.heading("Summary")
+    doc.paragraph(" ".join(_summary_words(result)))
 
     # -- estimates ----------------------------------------------------------------------
     doc.heading("Estimates")
@@ -211,44 +263,9 @@ def format_report(result: dict, figures: list[tuple[str, str]] | None = None) ->
 
     # -- diagnostics --------------------------------------------------------------------
     doc.heading("Diagnostics")
-    items = [
-        f"Best fit: {'converged' if fit.get('converged') else 'not converged'} — "
-        f"{fit.get('message', '')}",
-        f"χ² = {_fmt(fit.get('chi2'))}, AIC = {_fmt(fit.get('aic'))}, BIC = {_fmt(fit.get('bic'))}",
-    ]
-    if mcmc and mcmc.get("sampler") == "nuts":
-        items.append(
-            f"Sampler: NUTS (blackjax) — {mcmc.get('chains', '?')} independent chains × "
-            f"{mcmc.get('num_samples', '?')} draws after {mcmc.get('num_warmup', '?')} "
-            f"window-adaptation steps (thinning {mcmc.get('thin', 1)}); mean acceptance "
-            f"probability {_fmt(mcmc.get('acceptance'), 3)}, "
-            f"{mcmc.get('divergences', '?')} divergent transitions."
-        )
-        items.append(f"Verdict: {mcmc.get('verdict', '')}")
-    elif mcmc:
-        items.append(
-            f"Sampler: {mcmc.get('sampler')} — {mcmc.get('ensembles', '?')} independent "
-            f"ensembles × {mcmc.get('walkers', '?')} walkers × {mcmc.get('steps', '?')} steps "
-            f"(burn-in {mcmc.get('burn', '?')}, thinning {mcmc.get('thin', 1)}); "
-            f"acceptance {_fmt(mcmc.get('acceptance'), 3)}."
-        )
-        items.append(f"Verdict: {mcmc.get('verdict', '')}")
-    doc.bullets(items)
+    doc.bullets(_diagnostics_items(fit, mcmc))
     if mcmc and mcmc.get("tau"):
-        rows = []
-        for name in mcmc["tau"]:
-            tau = mcmc["tau"].get(name)
-            length = mcmc.get("length_in_tau", {}).get(name)
-            rows.append(
-                [
-                    name,
-                    _fmt(tau, 3),
-                    _fmt(length, 3),
-                    _fmt(mcmc.get("ess", {}).get(name), 4),
-                    _fmt(mcmc.get("rhat", {}).get(name), 4),
-                ]
-            )
-        doc.table(["parameter", "τ (steps)", "chain / τ", "ESS", "R-hat"], rows)
+        doc.table(["parameter", "τ (steps)", "chain / τ", "ESS", "R-hat"], _chain_rows(mcmc))
     for w in (mcmc or {}).get("warnings", []):
         doc.paragraph(f"Warning: {w}")
 
