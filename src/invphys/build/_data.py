@@ -76,10 +76,15 @@ class Observation:
 
 
 @dataclasses.dataclass(frozen=True)
-class RunData:
-    """What the logs of a run give, on the model grid (see :class:`invphys.build.Run`)."""
+class _OnGrid:
+    """The model grid and what the logs put on it: the fields :class:`RunData` and
+    :class:`invphys.build.Run` share (documented there), declared once.
 
-    inputs: tuple[InputFile, ...]
+    A base class only for those two: each lists its own fields before these by deriving
+    from a second base *after* this one (``class RunData(_OnGrid, _Inputs)``), so both keep
+    their field order (their positional arguments, ``repr`` and ``__match_args__``).
+    """
+
     time: pd.DatetimeIndex
     drivers: Mapping[str, np.ndarray]
     driver_mask: np.ndarray
@@ -89,6 +94,23 @@ class RunData:
     alignment: Mapping[str, Mapping[str, Any]]
     surfaces: tuple[Surface, ...]
     sensors: tuple[Sensor, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Inputs:
+    """RunData's first field (before the ``_OnGrid`` ones)."""
+
+    inputs: tuple[InputFile, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class RunData(_OnGrid, _Inputs):
+    """What the logs of a run give, on the model grid (see :class:`invphys.build.Run`).
+
+    Fields, in order: ``inputs``, the ``_OnGrid`` fields (``time`` ... ``sensors``),
+    ``warnings``.
+    """
+
     warnings: tuple[str, ...]
 
 

@@ -17,29 +17,38 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from ..config._convert import settings_sha256
 from ..config._objects import (
     LogSpec,
     ModelOptions,
     RGBSensor,
-    Sensor,
     Site,
-    Surface,
     VideoSensor,
     _freeze,
 )
 from ..config._read import OutputSettings, read_spec
 from ..config._schema import FitSpec, MCMCSpec
 from ..fit._params import Param
-from ._data import InputFile, Observation, RunData, load_data
+from ._data import InputFile, RunData, _OnGrid, load_data
 
 __all__ = ["Run", "load_run", "register_problem_builder"]
 
 
 @dataclasses.dataclass(frozen=True)
-class Run:
+class _RunSource:
+    """Run's first fields (before the ``_OnGrid`` ones): the run file,
+    its settings and their hash, the input files and the site."""
+
+    path: Path
+    settings: Mapping[str, Any]
+    run_sha256: str
+    inputs: tuple[InputFile, ...]
+    site: Site
+
+
+@dataclasses.dataclass(frozen=True)
+class Run(_OnGrid, _RunSource):
     """A validated run: settings, aligned data and parameter specifications (immutable).
 
     Attributes
@@ -88,20 +97,7 @@ class Run:
         ``<name>_r``/``_g``/``_b`` to :attr:`observations` and to the problem.
     """
 
-    path: Path
-    settings: Mapping[str, Any]
-    run_sha256: str
-    inputs: tuple[InputFile, ...]
-    site: Site
-    time: pd.DatetimeIndex
-    drivers: Mapping[str, np.ndarray]
-    driver_mask: np.ndarray
-    observations: Mapping[str, Observation]
-    segments: tuple[tuple[int, int], ...]
-    gaps: Mapping[str, Any]
-    alignment: Mapping[str, Mapping[str, Any]]
-    surfaces: tuple[Surface, ...]
-    sensors: tuple[Sensor, ...]
+    # path, settings, run_sha256, inputs, site (_RunSource); time ... sensors (_OnGrid); then:
     model: ModelOptions
     fit: FitSpec
     mcmc: MCMCSpec
