@@ -78,3 +78,24 @@ def test_a_summer_day_in_fahrenheit_is_too_hot(csv_run):
     as_f = np.full(csv_run.n_steps, ZERO_CELSIUS + 85.0)  # 85 °F read as °C: within 150–350 K
     with pytest.raises(PhysicalRangeError, match=r"hotter than any station's day.*29\.4 °C"):
         _check(csv_run, air_temperature=as_f)
+
+
+def test_the_command_refuses_kilowatts_at_load_time(tmp_path, capsys):
+    import shutil
+
+    from invphys import cli
+
+    d = tmp_path / "run"
+    shutil.copytree(REAL_RUNS[0].parent, d)
+    lines = (d / "weather.csv").read_text().splitlines()
+    h = next(i for i, line in enumerate(lines) if line.startswith("timestamp,"))
+    j = lines[h].split(",").index("SW_down_Wm2")
+    for i in range(h + 1, len(lines)):
+        cells = lines[i].split(",")
+        cells[j] = f"{float(cells[j]) / 1000:.4f}"  # the logger wrote kW m⁻²
+        lines[i] = ",".join(cells)
+    (d / "weather.csv").write_text("\n".join(lines) + "\n")
+    assert cli.main(["check", str(d / "run.toml"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "column 'SW_down_Wm2': declared unit 'W/m2'" in err and "kW/m2" in err
+    assert not (tmp_path / "out").exists()

@@ -31,6 +31,7 @@ from ..config._read import OutputSettings, read_spec
 from ..config._schema import FitSpec, MCMCSpec
 from ..fit._params import Param
 from ._data import InputFile, RunData, _OnGrid, load_data
+from ._plausibility import check_plausibility
 
 __all__ = ["Run", "load_run", "register_problem_builder"]
 
@@ -246,6 +247,8 @@ def load_run(path: str | Path) -> Run:
 def _join(spec, data: RunData) -> Run:
     """The :class:`Run` of a checked spec and its data."""
     settings = json.loads(json.dumps(spec.settings))  # plain JSON types only
+    # the drivers against the site's physics: a wrong unit the ranges let through
+    plausible = check_plausibility(data.time, spec.site, data.drivers, spec.logs)
     return Run(
         path=spec.path,
         settings=_freeze(settings),
@@ -266,7 +269,7 @@ def _join(spec, data: RunData) -> Run:
         mcmc=spec.mcmc,
         output=spec.output,
         logs=MappingProxyType(dict(spec.logs)),
-        warnings=data.warnings,
+        warnings=type(data.warnings)([*data.warnings, *plausible]),
         videos=spec.videos,
         rgb_sensors=spec.rgb_sensors,
     )
