@@ -177,3 +177,35 @@ def test_a_pickled_video_array_is_refused_naming_the_file_and_array(tmp_path):
     np.savez(path, observation=obs, time=np.arange(2))
     with pytest.raises(InputError, match=r"stack\.npz: observation: expected a plain numeric"):
         read_video(path)
+
+
+def _unix_log(tmp_path, factor):
+    import numpy as np
+
+    seconds = 1451606400 + 600 * np.arange(50)
+    rows = [f"{int(s * factor)},{t:.2f}" for s, t in zip(seconds, np.linspace(-5, 5, 50))]
+    path = tmp_path / "log.csv"
+    path.write_text("t,T\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def test_unix_times_in_milliseconds_are_named_as_such(tmp_path):
+    from invphys.io import ColumnRequest, TimeError, read_log
+
+    cols = {"air_temperature": ColumnRequest("T", "degC", "air_temperature")}
+    ok = read_log(_unix_log(tmp_path, 1), time_column="t", time_format="unix", columns=cols)
+    assert str(ok.time[0]) == "2016-01-01 00:00:00+00:00"
+    with pytest.raises(TimeError) as e:
+        read_log(_unix_log(tmp_path, 1000), time_column="t", time_format="unix", columns=cols)
+    msg = str(e.value)
+    assert "log.csv, line 2, column 't': unix time out of range" in msg
+    assert "found 1451606400000" in msg and "look like milliseconds since 1970" in msg
+
+
+def test_skip_lines_longer_than_the_file(tmp_path):
+    from invphys.io import ColumnRequest, LogError, read_log
+
+    cols = {"air_temperature": ColumnRequest("T", "degC", "air_temperature")}
+    path = _unix_log(tmp_path, 1)
+    with pytest.raises(LogError, match=r"skip_lines = 80 skips the whole file.*51 line"):
+        read_log(path, time_column="t", time_format="unix", skip_lines=80, columns=cols)

@@ -148,6 +148,16 @@ def _read_csv_table(
             expected="UTF-8 text",
             found=f"byte 0x{e.object[e.start]:02x} at offset {e.start}",
         ) from None
+    n_lines = len(text.splitlines())
+    if skip_lines and skip_lines >= n_lines:
+        raise LogError(
+            f"skip_lines = {skip_lines} skips the whole file",
+            file=path,
+            key=key,
+            expected=f"skip_lines below the file's {n_lines} line(s), so that the header and "
+            "data rows remain",
+            found=f"{n_lines} line(s)",
+        )
     kept: list[tuple[int, str]] = []
     for i, line in enumerate(text.splitlines(), start=1):
         if i <= skip_lines:
@@ -353,7 +363,28 @@ def _unix_times(tc: _TimeColumn) -> pd.DatetimeIndex:
             expected="seconds since 1970-01-01 UTC",
             found="an empty cell" + tc.at(i),
         )
+    big = np.abs(vals) > _UNIX_SECONDS_MAX
+    if big.any():
+        i = int(np.flatnonzero(big)[0])
+        v = float(vals[i])
+        scale = next((n for n, f in _UNIX_SCALES if abs(v) / f <= _UNIX_SECONDS_MAX), None)
+        raise TimeError(
+            "unix time out of range",
+            file=tc.path,
+            column=tc.column,
+            key=tc.key,
+            **tc.where(i),
+            expected="seconds since 1970-01-01 UTC (a 10-digit number for these decades)",
+            found=f"{v:.0f}" + tc.at(i),
+            hint=None
+            if scale is None
+            else f"these look like {scale} since 1970: convert the column to seconds",
+        )
     return pd.DatetimeIndex(pd.to_datetime(vals, unit="s", utc=True))
+
+
+_UNIX_SECONDS_MAX = 7.3e9  # the year 2200
+_UNIX_SCALES = (("milliseconds", 1e3), ("microseconds", 1e6), ("nanoseconds", 1e9))
 
 
 def _text_times(tc: _TimeColumn, time_format: str) -> tuple[pd.DatetimeIndex, bool]:
