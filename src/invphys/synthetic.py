@@ -73,17 +73,19 @@ def surfrad_drivers(time_step: float, n_steps: int, start: str | None = None):
             f"surfrad_drivers: {n_steps} steps of {time_step} s from {t0} end at {times[-1]}, "
             f"after the SURFRAD record ({df.index[-1]}); expected a span inside the day"
         )
-    xs = (df.index - t0).total_seconds().to_numpy()
+    # index - time is a TimedeltaIndex (pandas' hints say Index: made explicit for pyright)
+    xs = pd.TimedeltaIndex(df.index - t0).total_seconds().to_numpy()
     x = (times - t0).total_seconds().to_numpy()
 
     def at(col):
         return np.interp(x, xs, df[col].to_numpy(dtype=float))
 
+    # NumPy drivers by design (documented above); Drivers' fields are annotated jax.Array
     drv = Drivers(
-        shortwave=np.clip(at("shortwave_down"), 0.0, None),
-        longwave_down=at("longwave_down"),
-        air_temperature=at("air_temperature"),
-        wind_speed=np.clip(at("wind_speed"), 0.0, None),
+        shortwave=np.clip(at("shortwave_down"), 0.0, None),  # pyright: ignore[reportArgumentType]
+        longwave_down=at("longwave_down"),  # pyright: ignore[reportArgumentType]
+        air_temperature=at("air_temperature"),  # pyright: ignore[reportArgumentType]
+        wind_speed=np.clip(at("wind_speed"), 0.0, None),  # pyright: ignore[reportArgumentType]
     )
     return pd.DatetimeIndex(times), drv
 
@@ -192,7 +194,7 @@ def synthetic_video(
     sim = jax.jit(
         jax.vmap(lambda p, d: model.simulate(p, d, time_step).surface_temperature, (0, None))
     )
-    jdrv = type(drv)(*(None if v is None else jnp.asarray(v) for v in drv))
+    jdrv = type(drv)._make(None if v is None else jnp.asarray(v) for v in drv)
     flat = {k: v.reshape(-1) for k, v in truth.items()}
     npix = ny * nx
     clean = np.empty((n_steps, npix))

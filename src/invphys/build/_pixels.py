@@ -80,6 +80,8 @@ def run_pixel_inputs(run, video=None) -> dict[str, Any]:
     )
     r2 = dataclasses.replace(run, sensors=(fake,), observations={fake.name: stand_in})
     scene = build_problem(r2).scene
+    if scene is None:  # build_problem always attaches the scene it built
+        raise RuntimeError("build_problem returned a problem without its scene")
     srf = next(s for s in scene.surfaces if s.name == vs.surface)
     surface = next(s for s in run.surfaces if s.name == vs.surface)
     mask = None if vs.mask is None else np.load(vs.mask, allow_pickle=False)

@@ -8,8 +8,9 @@ one sensor model per sensor, and :class:`invphys.fit.Problem` with each sensor's
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -101,7 +102,13 @@ def thermal_model(run: Run) -> ThermalModel:
     )
 
 
-def _f(x):
+def _a(x) -> jax.Array:
+    """A required driver as a float JAX array."""
+    return jnp.asarray(x, dtype=float)
+
+
+def _f(x) -> jax.Array | None:
+    """An optional driver as a float JAX array, or ``None``."""
     return None if x is None else jnp.asarray(x, dtype=float)
 
 
@@ -110,10 +117,10 @@ def _drivers(run: Run, plane, drv) -> Drivers:
     m = run.model
     shaded = m.shading == "logged"
     return Drivers(
-        shortwave=_f(plane.shortwave),
-        longwave_down=_f(plane.longwave),
-        air_temperature=_f(drv["air_temperature"]),
-        wind_speed=_f(drv["wind_speed"]),
+        shortwave=_a(plane.shortwave),
+        longwave_down=_a(plane.longwave),
+        air_temperature=_a(drv["air_temperature"]),
+        wind_speed=_a(drv["wind_speed"]),
         relative_humidity=_f(drv.get("relative_humidity")),
         pressure=_f(drv.get("pressure")),
         shortwave_direct=_f(plane.direct) if shaded else None,
@@ -147,7 +154,7 @@ def _sensor_model(sen):
         return sc.LongwaveUpSensor(**common)
     if sen.kind == "reflected_shortwave":
         return sc.ReflectedShortwaveSensor(**common)
-    kw = {} if sen.band is None else {"band": tuple(sen.band)}
+    kw: dict[str, Any] = {} if sen.band is None else {"band": tuple(sen.band)}
     return sc.BandRadianceSensor(**common, **kw)
 
 
