@@ -223,6 +223,18 @@ def _read_csv_table(
     return df, lines
 
 
+def _plain_floats(raw: pd.Series) -> np.ndarray | None:
+    """The column as floats when every cell is a plain number (the common case), in one C
+    loop; ``None`` when any cell needs the general path (empty, NA words, other text)."""
+    values = raw.to_numpy(dtype=object)
+    if not all(isinstance(v, str) for v in values) or "_" in "".join(values):
+        return None  # float() reads "1_000"; the general path does not
+    try:
+        return values.astype(float)
+    except (TypeError, ValueError):
+        return None
+
+
 def _numeric(
     raw: pd.Series,
     *,
@@ -237,6 +249,9 @@ def _numeric(
     """Strings (or numbers) → float64; non-numeric values are an error naming column and line."""
     if raw.dtype.kind in "fiub":
         return raw.to_numpy(dtype=float, na_value=np.nan)
+    fast = _plain_floats(raw) if decimal == "." and not missing else None
+    if fast is not None:
+        return fast
     s = raw.astype("string").str.strip()
     is_missing = (
         s.isna()
