@@ -8,7 +8,8 @@ import pytest
 
 pytest.importorskip("dask.distributed")
 
-from invphys.batch import format_table, result_folder_names, run_batch  # noqa: E402
+from invphys import cli, load_run  # noqa: E402
+from invphys.batch import format_table, result_folder_names, run_batch, up_to_date  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "your-own-csv"
 
@@ -44,6 +45,12 @@ def test_batch_with_broken_log_and_resume(tmp_path):
         folder = Path(status[name].folder)
         assert (folder / "result.json").is_file() and (folder / "report.html").is_file()
         assert "albedo=" in status[name].estimates
+    # a best-fit-only result is not up to date for a run that asks for a posterior
+    run_a = load_run(paths[0])
+    folder_a = Path(status["site_a"].folder)
+    assert up_to_date(run_a, folder_a, mcmc=False)
+    assert not up_to_date(run_a, folder_a, mcmc=True)
+    assert not up_to_date(run_a, folder_a)  # the example's [mcmc] enabled = true
     table = pd.read_csv(out / "batch.csv")
     assert len(table) == 3 and set(table["status"]) == {"ok", "failed"}
     print(format_table(rows))
@@ -58,6 +65,16 @@ def test_batch_with_broken_log_and_resume(tmp_path):
     log.write_text(log.read_text() + "\n")
     third = run_batch(paths[:1], out, workers=2, mcmc=False, progress=False)
     assert third[0].status == "ok"
+
+
+@pytest.mark.slow
+def test_cli_batch_with_a_failed_run_exits_1(tmp_path, capsys):
+    broken = _runs(tmp_path)[2]
+    argv = ["batch", str(broken), "--out", str(tmp_path / "b"), "--no-mcmc", "--workers", "1"]
+    assert cli.main([*argv, "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "1 of 1 run(s) failed" in err and "batch.csv" in err and "Traceback" not in err
+    assert (tmp_path / "b" / "batch.csv").is_file()
 
 
 def test_folder_names_are_distinct():

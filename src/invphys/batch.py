@@ -61,8 +61,10 @@ def result_folder_names(paths: Sequence[Path]) -> list[str]:
     return out
 
 
-def up_to_date(run, folder: Path) -> bool:
-    """True when ``folder/result.json`` was made from exactly these settings and inputs."""
+def up_to_date(run, folder: Path, mcmc: bool | None = None) -> bool:
+    """True when ``folder/result.json`` was made from exactly these settings and inputs, and
+    holds every stage asked for: a result without a posterior is not up to date for a run
+    that samples one (``mcmc``: as for :func:`invphys.workflow.fit_run`)."""
     path = Path(folder) / "result.json"
     if not path.is_file():
         return False
@@ -74,7 +76,8 @@ def up_to_date(run, folder: Path) -> bool:
         return False
     theirs = sorted((i.get("role"), i.get("sha256")) for i in old.get("inputs", []))
     ours = sorted((i.role, i.sha256) for i in run.inputs)
-    return theirs == ours
+    wants_posterior = run.mcmc.enabled if mcmc is None else mcmc
+    return theirs == ours and (bool(old.get("mcmc")) or not wants_posterior)
 
 
 def _summarise(result: dict) -> tuple[bool | None, str]:
@@ -108,7 +111,7 @@ def fit_one(
 
     try:
         run = load_run(run_path)
-        if not force and up_to_date(run, Path(folder)):
+        if not force and up_to_date(run, Path(folder), mcmc):
             result = json.loads((Path(folder) / "result.json").read_text(encoding="utf-8"))
             converged, est = _summarise(result)
             return BatchRow(
@@ -121,9 +124,15 @@ def fit_one(
                 est,
                 str(Path(folder) / "report.html"),
             )
-        from .workflow import fit_run
+        from .fit import ChainFileError
+        from .workflow import check_chain, fit_run
 
-        outcome = fit_run(run, folder, mcmc=mcmc, seed=seed, progress=False)
+        try:  # a batch folder's old chain that belongs to another run is replaced
+            check_chain(run, folder, mcmc=mcmc, seed=seed)
+            restart = False
+        except ChainFileError:
+            restart = True
+        outcome = fit_run(run, folder, mcmc=mcmc, seed=seed, progress=False, restart=restart)
         converged, est = _summarise(outcome.result)
         msg = "; ".join(outcome.result.get("warnings", [])[:2]) or "fitted"
         return BatchRow(
