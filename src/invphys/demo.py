@@ -41,9 +41,10 @@ def measured_albedo(df=None, threshold: float = 200.0) -> tuple[float, int]:
     from .io import read_surfrad
 
     df = read_surfrad() if df is None else df
-    m = df["shortwave_down"] > threshold
-    ratio = (df["shortwave_up"][m] / df["shortwave_down"][m]).to_numpy()
-    return float(np.median(ratio)), int(m.sum())
+    down = np.asarray(df["shortwave_down"], dtype=float)
+    up = np.asarray(df["shortwave_up"], dtype=float)
+    m = down > threshold
+    return float(np.median(up[m] / down[m])), int(np.count_nonzero(m))
 
 
 def _variant_runs(run):

@@ -681,6 +681,8 @@ def simulate_run(run, out: str | Path, values: Mapping[str, float] | None = None
     for q, arr in run.bridged_drivers().items():
         cols[q] = np.asarray(arr)[a:b]
     scene = problem.scene
+    if scene is None:  # build_problem always attaches the scene it built
+        raise RuntimeError("build_problem returned a problem without its scene")
     jv = {k: jnp.asarray(x) for k, x in v.items()}
     sims = jax.jit(lambda p: scene.simulate(p))(jv)
     pred = jax.jit(lambda p: scene.predict(p))(jv)

@@ -50,8 +50,8 @@ class Checkpoint(NamedTuple):
     """The walkers at step ``complete`` (``initial`` when it is 0)."""
     log_prob: np.ndarray | None
     """Their log-probabilities (``None`` at step 0: evaluated again)."""
-    random_state: tuple
-    """NumPy's ``RandomState.get_state()`` at step ``complete``."""
+    random_state: Any
+    """NumPy's ``RandomState.get_state()`` at step ``complete`` (a tuple)."""
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -111,7 +111,7 @@ class ChainStore(Backend, metaclass=abc.ABCMeta):
         nwalkers: int,
         ndim: int,
         initial: np.ndarray,
-        random_state: tuple,
+        random_state: Any,
         settings: Mapping[str, Any],
     ) -> None:
         """Begin a new chain at ``initial`` (step 0 is its first complete checkpoint)."""
@@ -121,7 +121,7 @@ class ChainStore(Backend, metaclass=abc.ABCMeta):
         """Drop the steps written after ``checkpoint`` (the next step written follows it)."""
 
     @abc.abstractmethod
-    def checkpoint(self, random_state: tuple) -> None:
+    def checkpoint(self, random_state: Any) -> None:
         """Make every step saved so far durable, with the random state after the last one."""
 
 
@@ -159,7 +159,7 @@ class MemoryChain(ChainStore):
         self.settings: Mapping[str, Any] | None = None
         self._complete = 0
         self._initial: np.ndarray | None = None
-        self._random_state: tuple | None = None
+        self._random_state: Any = None
 
     @property
     def location(self) -> str:
@@ -196,6 +196,6 @@ class MemoryChain(ChainStore):
         self.iteration = checkpoint.complete
         self.random_state = checkpoint.random_state
 
-    def checkpoint(self, random_state: tuple) -> None:
+    def checkpoint(self, random_state: Any) -> None:
         self._complete = int(self.iteration)
         self._random_state = random_state

@@ -49,6 +49,19 @@ def _settings_json(settings: Mapping[str, Any]) -> str:
     return json.dumps(settings, sort_keys=True, separators=(",", ":"))
 
 
+def _member(parent, name: str, kind: type):
+    """``parent[name]`` when it is an HDF5 ``kind`` (Group or Dataset), else a KeyError."""
+    x = parent[name]
+    if not isinstance(x, kind):
+        raise KeyError(f"{name!r} is not an HDF5 {kind.__name__}")
+    return x
+
+
+def _int(value) -> int:
+    """An HDF5 attribute read as an int (h5py types attributes loosely)."""
+    return int(np.asarray(value).item())
+
+
 def _rng_to_attrs(g, state, prefix="invphys_rng_"):
     _name, keys, pos, has_gauss, cached = state
     g.attrs[prefix + "keys"] = np.asarray(keys, dtype=np.uint32)
@@ -132,7 +145,7 @@ class ChainFile(ChainStore, HDFBackend):
         text = _settings_json(settings)
         self.reset(nwalkers, ndim)
         with self.open("a") as f:
-            g = f[self.name]
+            g: h5py.Group = _member(f, self.name, h5py.Group)
             g.create_dataset("invphys_initial", data=np.asarray(initial, dtype=float))
             g.attrs["invphys_format"] = _FORMAT
             g.attrs["invphys_settings"] = text
@@ -149,20 +162,23 @@ class ChainFile(ChainStore, HDFBackend):
         with self.open("a") as f:
             f[self.name].attrs["iteration"] = checkpoint.complete
 
-    def checkpoint(self, random_state: tuple) -> None:
+    def checkpoint(self, random_state: Any) -> None:
         """Write the buffered steps, then the complete-checkpoint marker (last)."""
         if not self._coords:
             return
         c, lp = np.stack(self._coords), np.stack(self._lp)
         with self.open("a") as f:
-            g = f[self.name]
-            start = int(g.attrs["invphys_complete_steps"])
+            g: h5py.Group = _member(f, self.name, h5py.Group)
+            chain: h5py.Dataset = _member(g, "chain", h5py.Dataset)
+            log_prob: h5py.Dataset = _member(g, "log_prob", h5py.Dataset)
+            accepted: h5py.Dataset = _member(g, "accepted", h5py.Dataset)
+            start = _int(g.attrs["invphys_complete_steps"])
             stop = start + c.shape[0]
-            g["chain"].resize(stop, axis=0)
-            g["log_prob"].resize(stop, axis=0)
-            g["chain"][start:stop] = c
-            g["log_prob"][start:stop] = lp
-            g["accepted"][:] = g["accepted"][:] + self._acc
+            chain.resize(stop, axis=0)
+            log_prob.resize(stop, axis=0)
+            chain[start:stop] = c
+            log_prob[start:stop] = lp
+            accepted[:] = accepted[:] + self._acc
             g.attrs["iteration"] = stop
             f.flush()
             # the marker: written after the data, so a torn flush leaves the old one
@@ -236,7 +252,7 @@ class ChainFile(ChainStore, HDFBackend):
                     "pass another chain file"
                 ) from None
 
-    def _checkpoint_of(self, g, settings: Mapping[str, Any]) -> Checkpoint:
+    def _checkpoint_of(self, g: Any, settings: Mapping[str, Any]) -> Checkpoint:
         where = self.location
         stored_json = str(g.attrs["invphys_settings"])
         if hashlib.sha256(stored_json.encode()).hexdigest() != g.attrs["invphys_settings_sha256"]:
