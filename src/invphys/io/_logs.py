@@ -39,6 +39,7 @@ import io as _io
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pandas as pd
@@ -262,7 +263,8 @@ def _numeric(
     t = s.where(~is_missing, None)
     if decimal != ".":
         t = t.str.replace(decimal, ".", regex=False)
-    num = pd.to_numeric(t, errors="coerce")
+    # to_numeric of a Series is a Series (pandas annotates the union over all its inputs)
+    num = cast(pd.Series, pd.to_numeric(t, errors="coerce"))
     bad = num.isna().to_numpy() & ~is_missing.to_numpy()
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
@@ -525,8 +527,9 @@ def _check_increasing(tc: _TimeColumn, idx: pd.DatetimeIndex) -> None:
             column=tc.column,
             key=tc.key,
             **tc.where(i),
-            expected=f"a time after {prev}'s {idx[i - 1].isoformat()}",
-            found=f"{raw.iloc[i]!r}{at(i)} ({idx[i].isoformat()})",
+            # an int index of a DatetimeIndex is a Timestamp (pandas annotates Self | Any)
+            expected=f"a time after {prev}'s {cast(pd.Timestamp, idx[i - 1]).isoformat()}",
+            found=f"{raw.iloc[i]!r}{at(i)} ({cast(pd.Timestamp, idx[i]).isoformat()})",
         )
 
 
@@ -625,7 +628,8 @@ def read_log(
             path, time_column, available, f"{key} time_column" if key else None, header_line
         )
     time = _parse_times(
-        df[time_column],
+        # one column, not a frame: _read_csv_table refuses duplicate names, pyarrow too
+        cast(pd.Series, df[time_column]),
         path=path,
         column=time_column,
         lines=lines,
@@ -700,7 +704,8 @@ def _read_station_log(fmt: str, path, columns: Mapping[str, ColumnRequest], key)
             file=src,
             column=req.column,
             key=req.key,
-            lines=lines,
+            # check_range only indexes lines; its Sequence[int] annotation omits ndarray
+            lines=lines,  # pyright: ignore[reportArgumentType]  # ndarray is indexable
         )
         warnings += w
         out[name] = v
@@ -794,6 +799,8 @@ def model_grid(start: pd.Timestamp, end: pd.Timestamp, time_step: pd.Timedelta) 
     ['00:02', '00:04', '00:06', '00:08']
     """
     step = pd.Timedelta(time_step)
+    if not isinstance(step, pd.Timedelta):  # NaT (pd.NaT, "NaT", None) is no step
+        raise TypeError(f"time_step must be a time span, not {time_step!r}")
     t0 = pd.Timestamp(start).tz_convert("UTC").ceil(step)
     t1 = pd.Timestamp(end).tz_convert("UTC").floor(step)
     if t1 < t0:
