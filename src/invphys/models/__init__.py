@@ -3,12 +3,14 @@
 Submodules: :mod:`~invphys.models.radiation`, :mod:`~invphys.models.solar`,
 :mod:`~invphys.models.convection`, :mod:`~invphys.models.conduction`,
 :mod:`~invphys.models.thermal`, :mod:`~invphys.models.materials`,
-:mod:`~invphys.models.reflectance`, :mod:`~invphys.models.colour`.
+:mod:`~invphys.models.reflectance`, :mod:`~invphys.models.colour`,
+:mod:`~invphys.models.atmosphere`.
 """
 
 import importlib as _importlib
 
-_SUBMODULES = (
+__all__ = [
+    "atmosphere",
     "radiation",
     "solar",
     "convection",
@@ -17,9 +19,8 @@ _SUBMODULES = (
     "materials",
     "reflectance",
     "colour",
-)
-
-__all__ = list(_SUBMODULES)
+]
+_SUBMODULES = frozenset(__all__)  # imported on first access
 
 
 def __getattr__(name):
