@@ -8,6 +8,20 @@ Submodules: :mod:`~invphys.models.radiation`, :mod:`~invphys.models.solar`,
 """
 
 import importlib as _importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # imported lazily at run time (__getattr__); named here for type checkers
+    from . import (
+        atmosphere,
+        colour,
+        conduction,
+        convection,
+        materials,
+        radiation,
+        reflectance,
+        solar,
+        thermal,
+    )
 
 __all__ = [
     "atmosphere",
