@@ -185,7 +185,7 @@ def _sensor_object(kind: str, band, reflected_temperature):
 
     if kind == "surface_temperature":
         return sc.SurfaceTemperatureSensor(name="video", surface="pixel")
-    kw = {} if band is None else {"band": tuple(float(b) for b in band)}
+    kw: dict[str, Any] = {} if band is None else {"band": tuple(float(b) for b in band)}
     if reflected_temperature is not None:
         kw["reflected_temperature"] = float(reflected_temperature)
     return sc.BandRadianceSensor(name="video", surface="pixel", **kw)
@@ -428,7 +428,7 @@ def fit_pixels(
     residual = _residual_fn(model, sen, dtype, fields)
     npix = ny * nx
     sel = np.ones(npix, bool) if mask is None else np.asarray(mask, bool).reshape(-1)
-    if sel.shape != (npix,):
+    if mask is not None and sel.shape != (npix,):  # no mask: all npix selected
         raise ValueError(f"fit_pixels: mask has shape {np.shape(mask)}; expected ({ny}, {nx})")
     flat = obs.reshape(n, npix)
     names = tuple(params)
@@ -463,7 +463,8 @@ def fit_pixels(
             residual,
             cparams,
             (jnp.asarray(y, dtype=dtype), drv, jnp.asarray(time_step, dtype=dtype)),
-            in_axes=(0, None, None),
+            # least_squares_batch takes a tuple of 0/None; its unannotated in_axes=0 reads int
+            in_axes=(0, None, None),  # pyright: ignore[reportArgumentType]  # tuple is documented
             sigma=sigma,
             nan_policy="omit",
             max_steps=max_steps,
