@@ -1,6 +1,7 @@
 """The demo end to end on the embedded real day (its acceptance criteria, measured here)."""
 
 import json
+import re
 
 import pytest
 
@@ -51,4 +52,12 @@ def test_demo_end_to_end(tmp_path):
     assert "AR(1)" in md
     for fig in r["figures"]:
         assert (out / fig["path"]).stat().st_size > 5000
+    # every sentence is built from typed values: no Python reprs or dict dumps leak through
+    html = (out / "report.html").read_text()
+    text = json.dumps(r, ensure_ascii=False)
+    for name, doc in (("result.json", text), ("report.md", md), ("report.html", html)):
+        for pattern in (r"mappingproxy", r"\b[A-Z][A-Za-z]+\([a-z_]+=", r"<function ", r"\{'"):
+            hit = re.search(pattern, doc)
+            assert hit is None, f"{name}: {doc[max(0, hit.start() - 60) : hit.end() + 60]!r}"
+    assert (out / "result.json").read_text().count('"validation"') == 1
     print(f"demo: {r['demo_seconds']} s; {v['statement']}")
