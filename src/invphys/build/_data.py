@@ -14,7 +14,7 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -216,21 +216,24 @@ def _check_station(label: str, site: Site, station: Mapping, what: str, warnings
 def _model_grid(spec: RunSpec, tables: Mapping[str, LogTable]) -> pd.DatetimeIndex:
     """The model steps over the logs' overlap, within ``[model] start``/``end``."""
     m = spec.model
-    start = max(t.time[0] for t in tables.values())
-    end = min(t.time[-1] for t in tables.values())
+    # an int index of a DatetimeIndex is a Timestamp (pandas annotates Self | Any)
+    spans = {
+        n: (cast(pd.Timestamp, t.time[0]), cast(pd.Timestamp, t.time[-1]))
+        for n, t in tables.items()
+    }
+    start = max(a for a, _ in spans.values())
+    end = min(b for _, b in spans.values())
     start = start if m.start is None else max(start, m.start)
     end = end if m.end is None else min(end, m.end)
     grid = model_grid(start, end, m.time_step)
     if len(grid) < 3:
-        spans = "; ".join(
-            f"{n}: {t.time[0].isoformat()} to {t.time[-1].isoformat()}" for n, t in tables.items()
-        )
+        found = "; ".join(f"{n}: {a.isoformat()} to {b.isoformat()}" for n, (a, b) in spans.items())
         raise RunFileError(
             "the logs (and [model] start/end) leave fewer than 3 model steps",
             file=spec.ctx.label,
             key=f'[model] time_step = "{spec.settings["model"]["time_step"]}"',
             expected="logs that overlap in time for at least 3 steps",
-            found=spans,
+            found=found,
         )
     return grid
 
