@@ -14,7 +14,7 @@ import warnings as _warnings
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -244,6 +244,12 @@ def load_run(path: str | Path) -> Run:
     return _join(spec, data)
 
 
+def _frozen(mapping: Mapping[str, Any]) -> Mapping[str, Any]:
+    """:func:`_freeze` of a mapping: a read-only mapping (``_freeze`` is unannotated, so its
+    inferred return is the union over every input it takes)."""
+    return cast(Mapping[str, Any], _freeze(mapping))
+
+
 def _join(spec, data: RunData) -> Run:
     """The :class:`Run` of a checked spec and its data."""
     settings = json.loads(json.dumps(spec.settings))  # plain JSON types only
@@ -251,7 +257,7 @@ def _join(spec, data: RunData) -> Run:
     plausible = check_plausibility(data.time, spec.site, data.drivers, spec.logs)
     return Run(
         path=spec.path,
-        settings=_freeze(settings),
+        settings=_frozen(settings),
         run_sha256=settings_sha256(settings),
         inputs=data.inputs,
         site=spec.site,
@@ -260,8 +266,8 @@ def _join(spec, data: RunData) -> Run:
         driver_mask=data.driver_mask,
         observations=data.observations,
         segments=data.segments,
-        gaps=_freeze(data.gaps),
-        alignment=_freeze(data.alignment),
+        gaps=_frozen(data.gaps),
+        alignment=_frozen(data.alignment),
         surfaces=data.surfaces,
         sensors=data.sensors,
         model=spec.model,
