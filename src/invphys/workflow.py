@@ -387,9 +387,7 @@ def describe_run(run, out: str | Path | None = None, *, mcmc: bool | None = None
         " steps, the one fitted)",
         "free parameters: "
         + ", ".join(
-            f"{n} [{p.unit}]" if p.unit else n
-            for n, p in problem.params.items()
-            if not p.fixed
+            f"{n} [{p.unit}]" if p.unit else n for n, p in problem.params.items() if not p.fixed
         ),
         "sensors: "
         + ", ".join(

@@ -4,6 +4,10 @@ from ._arviz import to_inference_data as to_inference_data
 from ._batch import BatchResult as BatchResult
 from ._batch import BatchStatus as BatchStatus
 from ._batch import least_squares_batch as least_squares_batch
+from ._chain import ChainFileError as ChainFileError
+from ._chain import ChainStore as ChainStore
+from ._chain import Checkpoint as Checkpoint
+from ._chain import MemoryChain as MemoryChain
 from ._diagnostics import Diagnostics as Diagnostics
 from ._diagnostics import diagnose as diagnose
 from ._fusion import FusionReport as FusionReport
@@ -34,10 +38,6 @@ from ._problem import fit_problem as fit_problem
 from ._profile import ProfileLikelihood as ProfileLikelihood
 from ._profile import profile_likelihood as profile_likelihood
 from ._results import LeastSquaresResult as LeastSquaresResult
-from ._chain import ChainFileError as ChainFileError
-from ._chain import ChainStore as ChainStore
-from ._chain import Checkpoint as Checkpoint
-from ._chain import MemoryChain as MemoryChain
 from ._sample import EnsembleDEMove as EnsembleDEMove
 from ._sample import EnsembleStretchMove as EnsembleStretchMove
 from ._sample import SampleResult as SampleResult
