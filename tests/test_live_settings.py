@@ -127,6 +127,10 @@ def folder(tmp_path_factory) -> Path:
 
 _CACHE: dict[str, object] = {}
 
+# The tests share ``folder`` and these fit_run outcomes (each fit_run compiles the model
+# afresh, 20-50 s on 2 cores); pyproject.toml's ``--dist loadfile`` keeps this file on one
+# xdist worker, so no fit runs twice.
+
 
 def _fit(folder: Path, name: str, *, fit: str = "", mcmc: str = "", do_mcmc: bool = False):
     """fit_run of the run file with these [fit] / [mcmc] lines (cached per name)."""
@@ -169,7 +173,9 @@ def test_robust_loss_reaches_the_fit(folder):
         clean.physical_params,
         [Observation(o.name, np.where(mask, o.values, np.nan), unit=o.unit, noise="white")],
     )
-    ref = fit_problem(clean).values
+    # white least squares (rounds=0): the whitened round of fit_problem divides the rows of
+    # this single white sensor by one constant, which moves neither the minimum nor the values
+    ref = fit_problem(clean, rounds=0).values
     assert _value(cau, "albedo") == pytest.approx(ref["albedo"], abs=3e-3)
     assert _value(cau, "interior_temperature") == pytest.approx(
         ref["interior_temperature"], abs=0.2
@@ -179,12 +185,15 @@ def test_robust_loss_reaches_the_fit(folder):
 
 @pytest.mark.slow
 def test_method_reaches_the_fit(folder):
+    """[fit] method = "dogleg" (in the emcee runs' files, whose best fit starts the chains)
+    gives the best fit of the default Levenberg-Marquardt run."""
     lm = _saved(_fit(folder, "linear"))
-    dog = _saved(_fit(folder, "dogleg", fit='method = "dogleg"'))
+    dog = _saved(_emcee(folder, "de"))
     assert lm["fit"]["method"] == "lm" and dog["fit"]["method"] == "dogleg"
     assert dog["fit"]["converged"]
     for name in TRUTH:
-        assert _value(dog, name) == pytest.approx(_value(lm, name), rel=1e-6)
+        assert dog["parameters"][name]["source"] == "posterior"
+        assert dog["parameters"][name]["best_fit"] == pytest.approx(_value(lm, name), rel=1e-6)
 
 
 @pytest.mark.slow
@@ -257,12 +266,23 @@ def test_every_method_fits_a_problem_with_a_robust_loss(method):
 MCMC = "walkers = 8\nsteps = {steps}\nensembles = 2\nseed = 3\n"
 
 
+def _emcee(folder: Path, moves: str):
+    """The emcee run with these moves ("de": the default, no ``moves`` line). Both runs'
+    best fits use [fit] method = "dogleg" (test_method_reaches_the_fit reads it), so the
+    chains of the two start at one point."""
+    return _fit(
+        folder,
+        f"emcee_{moves}",
+        fit='method = "dogleg"',
+        mcmc=MCMC.format(steps=600) + ("" if moves == "de" else f'moves = "{moves}"'),
+        do_mcmc=True,
+    )
+
+
 @pytest.mark.slow
 def test_moves_reach_the_sampler(folder):
-    de = _fit(folder, "emcee_de", mcmc=MCMC.format(steps=600), do_mcmc=True)
-    st = _fit(
-        folder, "emcee_stretch", mcmc=MCMC.format(steps=600) + 'moves = "stretch"', do_mcmc=True
-    )
+    de = _emcee(folder, "de")
+    st = _emcee(folder, "stretch")
     assert _saved(de)["mcmc"]["sampler"] == "emcee" and _saved(de)["mcmc"]["moves"] == "de"
     assert _saved(st)["mcmc"]["moves"] == "stretch"
     assert de.posterior.settings["moves"] == "de" and st.posterior.settings["moves"] == "stretch"
@@ -274,7 +294,7 @@ def test_moves_reach_the_sampler(folder):
 
 @pytest.mark.slow
 def test_nuts_sampler(folder):
-    emc = _fit(folder, "emcee_de", mcmc=MCMC.format(steps=600), do_mcmc=True)
+    emc = _emcee(folder, "de")
     nuts = _fit(
         folder,
         "nuts",
