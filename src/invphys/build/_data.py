@@ -23,7 +23,7 @@ from ..config._objects import RGBSensor, Sensor, Site, Surface
 from ..config._read import RunSpec
 from ..config._schema import STATION_FORMATS
 from ..internal._errors import RunFileError
-from ..internal._units import QUANTITIES, SI_UNITS
+from ..internal._units import QUANTITIES, SI_UNITS, CountedWarning
 from ..io._logs import (
     ColumnRequest,
     LogTable,
@@ -121,6 +121,7 @@ def load_data(spec: RunSpec) -> RunData:
     inputs += [InputFile(f"video:{v.name}", v.path, file_sha256(v.path)) for v in spec.videos]
     tables = _read_logs(spec, _column_requests(spec), inputs, warnings)
     grid = _model_grid(spec, tables)
+    warnings = _counted_in_window(warnings, tables, grid, spec.model.time_step)
     drivers, obs_raw, alignment = _align(spec, tables, grid)
     _fill_unlogged(spec, drivers, len(grid), warnings)
     driver_ok, segments, gaps = _segments(spec, drivers, len(grid), warnings)
@@ -142,6 +143,24 @@ def load_data(spec: RunSpec) -> RunData:
         sensors=sensors,
         warnings=tuple(warnings),
     )
+
+
+def _counted_in_window(warnings: list, tables: Mapping, grid, time_step) -> list:
+    """The logs' counted warnings (values clipped…) counted again over the records within
+    one model step of the fitted window; those with no such record dropped."""
+    lo, hi = grid[0] - pd.Timedelta(time_step), grid[-1] + pd.Timedelta(time_step)
+    recount = {}
+    for tab in tables.values():
+        keep = np.asarray((tab.time >= lo) & (tab.time <= hi))
+        for w in tab.warnings:
+            if isinstance(w, CountedWarning) and w.rows.shape == keep.shape:
+                recount[id(w)] = w.within(keep)
+    out = []
+    for w in warnings:
+        w = recount.get(id(w), w)
+        if w is not None:
+            out.append(w)
+    return out
 
 
 def _column_requests(spec: RunSpec) -> dict[str, dict[str, ColumnRequest]]:

@@ -537,6 +537,13 @@ def _finish(
     )
 
 
+def _scatter(where: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """A boolean array shaped as ``where``: ``values`` at its True entries, False elsewhere."""
+    out = np.zeros(where.shape, dtype=bool)
+    out[where] = values
+    return out
+
+
 def _message(status: FitStatus, n_steps: tuple[int, ...], max_steps: int, detail: str) -> str:
     """The result's message, from its status (and the solver's detail, if any).
 
@@ -579,6 +586,7 @@ def least_squares(
     atol: float = 1e-12,
     rcond: float = 1e-10,
     profile: bool = False,
+    row_mask=None,
 ) -> LeastSquaresResult:
     """Fit the free parameters of ``params`` by (robust, optionally MAP) least squares.
 
@@ -626,6 +634,11 @@ def least_squares(
     profile
         Also compute profile likelihoods of the parameters the identifiability analysis
         flags (stored in ``result.identifiability.profiles``).
+    row_mask
+        Boolean, shaped as the residuals: the rows to fit. Rows outside it are ignored
+        whatever their value (padding that lets problems of different lengths share one
+        compiled solver, as :func:`~invphys.fit.fit_problem` does); ``n_data`` counts the
+        rows inside it, and ``result.residual`` is NaN outside.
 
     Returns
     -------
@@ -665,7 +678,16 @@ def least_squares(
             lambda: _initial_residual(problem.spec, z0, problem.dyn[0], args), space, where
         )
     )
-    mask = check_initial_residual(r0, args, nan_policy, where)
+    if row_mask is not None:
+        row_mask = np.asarray(row_mask, dtype=bool)
+        if row_mask.shape != r0.shape:
+            raise ValueError(
+                f"{where}: row_mask of shape {row_mask.shape} does not match the residuals' "
+                f"shape {r0.shape}"
+            )
+        mask = _scatter(row_mask, check_initial_residual(r0[row_mask], args, nan_policy, where))
+    else:
+        mask = check_initial_residual(r0, args, nan_policy, where)
     sigma_arr = check_sigma(sigma, r0.shape, where)
     problem = build_problem(residuals, space, mask, sigma_arr, loss, f_scale, use_priors)
     if method == "lbfgsb":
@@ -701,6 +723,7 @@ def least_squares(
             rtol=rtol,
             atol=atol,
             rcond=rcond,
+            row_mask=row_mask,
         )
         profiles = {
             name: profile_likelihood(residuals, params, name, args, result=result, **opts)

@@ -29,6 +29,7 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -328,6 +329,15 @@ def fit_problem(problem: Problem, *, rounds: int = 1, **kwargs) -> ProblemFit:
     a fit of first differences. The posterior (:func:`invphys.fit.sample`) samples ρ
     and σ jointly with the physical parameters under the exact AR(1) likelihood.
 
+    Compiled once per structure: the observations, the scales and the forward model's
+    arrays (a scene's drivers) are passed to the solver as arguments, not baked in, and a
+    scene's series are padded to a few lengths (:func:`padded_length`: at most 12.5 %
+    longer, the padding masked out), so a loop over new logs of one run file — new
+    :class:`Problem` objects of the same structure, of similar lengths — compiles the
+    solver once per length bucket. A ``predict`` that is a plain function (not an
+    equinox module, nor a scene's method) is part of the structure: a new function
+    compiles anew.
+
     Parameters
     ----------
     problem
@@ -342,7 +352,6 @@ def fit_problem(problem: Problem, *, rounds: int = 1, **kwargs) -> ProblemFit:
     :class:`ProblemFit` with the least-squares result of the last round, the problem with
     its final scales, and each sensor's σ and ρ.
     """
-    from ._least_squares import least_squares
 
     def rho_fixed(values):
         return {
@@ -351,7 +360,7 @@ def fit_problem(problem: Problem, *, rounds: int = 1, **kwargs) -> ProblemFit:
             if o.noise == "ar1"
         }
 
-    res = least_squares(problem.residuals, {**problem.physical_params, **rho_fixed({})}, **kwargs)
+    res = _least_squares(problem, {**problem.physical_params, **rho_fixed({})}, kwargs)
     sigma, rho = _noise_estimates(problem, res.values)
     for _ in range(rounds):
         scales = {
@@ -363,16 +372,147 @@ def fit_problem(problem: Problem, *, rounds: int = 1, **kwargs) -> ProblemFit:
             k: (_inside(p, float(res.values[k])) if k in res.values and not p.fixed else p)
             for k, p in problem.physical_params.items()
         }
-        res = least_squares(problem.residuals, {**params, **rho_fixed(rho)}, **kwargs)
+        res = _least_squares(problem, {**params, **rho_fixed(rho)}, kwargs)
         sigma, rho = _noise_estimates(problem, res.values)
     return ProblemFit(result=res, problem=problem, sigma=sigma, rho=rho)
 
 
 def _noise_estimates(problem: Problem, values) -> tuple[dict, dict]:
-    raw = problem.raw_residuals(values)
+    data, _ = _problem_data(problem)
+    dyn, static = eqx.partition(data, eqx.is_array)
+    raw = _raw_jit(dyn, static, {k: jnp.asarray(v) for k, v in values.items()})
     sigma, rho = {}, {}
-    for o in problem.observations:
-        s, r = estimate_ar1(np.asarray(raw[o.name]), o.mask)
+    for o, e in zip(problem.observations, raw, strict=True):
+        s, r = estimate_ar1(np.asarray(e)[: o.values.size], o.mask)
         sigma[o.name] = o.sigma if o.sigma is not None else s
         rho[o.name] = r if o.noise == "ar1" else 0.0
     return sigma, rho
+
+
+# ---------------------------------------------------------------------------------------
+# one compilation per structure: the data as arguments, the series padded to buckets
+# ---------------------------------------------------------------------------------------
+def padded_length(n: int) -> int:
+    """The length a series of ``n`` steps is padded to: the next multiple of
+    2^(⌊log₂ n⌋ − 3), so at most 12.5 % longer (``n`` itself below 64).
+
+    >>> [padded_length(n) for n in (50, 64, 65, 700, 720, 1440)]
+    [50, 64, 72, 704, 768, 1536]
+    """
+    if n < 64:
+        return n
+    q = 1 << (n.bit_length() - 4)
+    return -(-n // q) * q
+
+
+class _ProblemData(eqx.Module):
+    """A problem's data as a pytree: the forward model (its arrays are leaves when it is an
+    equinox module or its method), each sensor's series, mask, segment starts and scale,
+    all of one (padded) length."""
+
+    predict: Callable
+    values: tuple
+    masks: tuple
+    starts: tuple
+    scales: tuple
+    names: tuple[str, ...] = eqx.field(static=True)
+    noises: tuple[str, ...] = eqx.field(static=True)
+
+    def raw(self, values) -> tuple:
+        pred = self.predict(values)
+        return tuple(
+            jnp.where(m, y - pred[name], 0.0)
+            for name, y, m in zip(self.names, self.values, self.masks, strict=True)
+        )
+
+    def residuals(self, values) -> jax.Array:
+        parts = []
+        for name, noise, e, m, st, sc in zip(
+            self.names,
+            self.noises,
+            self.raw(values),
+            self.masks,
+            self.starts,
+            self.scales,
+            strict=True,
+        ):
+            if noise == "ar1":
+                rho = values[f"rho_{name}"]
+                e_prev = jnp.concatenate([jnp.zeros((1,), e.dtype), e[:-1]])
+                e = jnp.where(st, jnp.sqrt(1.0 - rho * rho) * e, e - rho * e_prev)
+            parts.append(jnp.where(m, e, 0.0) / sc)
+        return jnp.concatenate(parts)
+
+
+@dataclasses.dataclass(frozen=True)
+class StaticResiduals:
+    """The static half of a partitioned :class:`_ProblemData`, called with the dynamic half
+    as the solver's argument; hashed by value (``RowSpec``), so problems of one structure
+    share the compiled solver."""
+
+    static: Any
+    hash_by_value = True
+
+    def __call__(self, values, dyn):
+        return eqx.combine(dyn, self.static).residuals(values)
+
+
+@eqx.filter_jit
+def _raw_jit_inner(data: _ProblemData, values):
+    return data.raw(values)
+
+
+def _raw_jit(dyn, static, values):
+    return _raw_jit_inner(eqx.combine(dyn, static), values)
+
+
+def _problem_data(problem: Problem) -> tuple[_ProblemData, np.ndarray]:
+    """The problem's data, padded to :func:`padded_length` when its ``predict`` is its
+    scene's own method; and the mask of the rows that are data (not padding)."""
+    n = len(problem.observations[0].values)
+    predict = problem.predict
+    scene = problem.scene
+    length = n
+    if (
+        scene is not None
+        and getattr(predict, "__self__", None) is scene
+        and hasattr(scene, "pad_steps")
+        and all(o.values.size == n for o in problem.observations)
+        and scene.n_steps == n
+    ):
+        padded = scene.pad_steps(padded_length(n))
+        if padded is not scene:
+            predict, length = padded.predict, padded_length(n)
+
+    def pad(x, fill):
+        x = np.asarray(x)
+        if length == n:  # not padded (the observations may differ in length)
+            return x
+        return np.concatenate([x, np.full(length - x.size, fill, dtype=x.dtype)])
+
+    masks = tuple(pad(o.mask, False) for o in problem.observations)
+    data = _ProblemData(
+        predict=predict,
+        values=tuple(pad(o.values, 0.0) for o in problem.observations),
+        masks=masks,
+        starts=tuple(pad(problem._starts[o.name], False) for o in problem.observations),
+        scales=tuple(np.asarray(float(problem.scales[o.name])) for o in problem.observations),
+        names=tuple(o.name for o in problem.observations),
+        noises=tuple(o.noise for o in problem.observations),
+    )
+    return data, np.concatenate(masks)
+
+
+def _least_squares(problem: Problem, params: Mapping[str, Param], kwargs) -> LeastSquaresResult:
+    """:func:`least_squares` of the problem's whitened residuals, through the shared
+    compilation; the result's residual and Jacobian rows are the data rows only, as
+    :meth:`Problem.residuals` gives them."""
+    from ._least_squares import least_squares
+
+    data, rows = _problem_data(problem)
+    dyn, static = eqx.partition(data, eqx.is_array)
+    res = least_squares(StaticResiduals(static), params, (dyn,), row_mask=rows, **kwargs)
+    jac = res.jacobian
+    if jac is not None:
+        jac = np.concatenate([jac[: rows.size][rows], jac[rows.size :]])
+    return dataclasses.replace(res, residual=np.asarray(res.residual)[rows], jacobian=jac)

@@ -46,7 +46,9 @@ def inside(lo, hi) -> float:
 class RowSpec:
     """The static part of the rows; hashed on the residual function's identity, so repeated
     fits of one model with new data, initial values or fixed values reuse the compiled
-    solver."""
+    solver. A residual function whose class sets ``hash_by_value = True`` (the static half
+    of a partitioned problem, :class:`invphys.fit._problem.StaticResiduals`) is hashed and
+    compared by value instead, so equal structures built anew share one compilation."""
 
     residuals: Callable
     params: tuple  # (name, lower, upper, prior, fixed) per parameter
@@ -74,9 +76,13 @@ class RowSpec:
         _ = spec.prior_fn
         return spec
 
+    def _fn_key(self):
+        fn = self.residuals
+        return fn if getattr(type(fn), "hash_by_value", False) else id(fn)
+
     def _key(self):
         return (
-            id(self.residuals),
+            self._fn_key(),
             self.params,
             self.loss,
             self.f_scale,
@@ -91,7 +97,7 @@ class RowSpec:
     def __eq__(self, other):
         return (
             isinstance(other, RowSpec)
-            and self.residuals is other.residuals
+            and type(self.residuals) is type(other.residuals)
             and self._key() == other._key()
         )
 

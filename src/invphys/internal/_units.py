@@ -29,6 +29,7 @@ __all__ = [
     "UNITS",
     "Quantity",
     "Unit",
+    "CountedWarning",
     "check_range",
     "convert",
     "get_unit",
@@ -346,6 +347,39 @@ def _hint_for(quantity: Quantity, unit: Unit, bad_si: float) -> str | None:
     return None
 
 
+class CountedWarning(str):
+    """A warning that counts records (``"{n} value(s) … clipped"``), with the records it
+    counts, so that it can be counted again over a part of the log (the fitted window).
+
+    Parameters
+    ----------
+    template
+        The text with ``{n}`` where the count goes.
+    rows
+        Boolean, one per record of the log: the records counted.
+    """
+
+    rows: np.ndarray
+    template: str
+
+    def __new__(cls, template: str, rows: np.ndarray):
+        rows = np.asarray(rows, dtype=bool)
+        self = super().__new__(cls, template.replace("{n}", str(int(rows.sum()))))
+        self.rows = rows
+        self.template = template
+        return self
+
+    def within(self, keep: np.ndarray) -> CountedWarning | None:
+        """The warning counted over the records where ``keep`` holds; ``None`` if none."""
+        rows = self.rows & np.asarray(keep, dtype=bool)
+        if not rows.any():
+            return None
+        text = self.template
+        if int(rows.sum()) != int(self.rows.sum()):
+            text += f" (in the fitted window; {int(self.rows.sum())} in the whole log)"
+        return CountedWarning(text, rows)
+
+
 def check_range(
     values: np.ndarray,
     quantity: str,
@@ -423,8 +457,11 @@ def check_range(
             m = (v >= a) & (v < b)
         if m.any():
             warnings.append(
-                f"{src}: {int(m.sum())} {quantity} value(s) in [{a:g}, {b:g}) {SI_UNITS[q.kind]} "
-                f"(sensor offset) clipped to {b:g}"
+                CountedWarning(
+                    f"{src}: {{n}} {quantity} value(s) in [{a:g}, {b:g}) {SI_UNITS[q.kind]} "
+                    f"(sensor offset) clipped to {b:g}",
+                    m,
+                )
             )
             v[m] = b
     if q.clip_high is not None:
@@ -433,8 +470,11 @@ def check_range(
             m = (v > a) & (v <= b)
         if m.any():
             warnings.append(
-                f"{src}: {int(m.sum())} {quantity} value(s) in ({a:g}, {b:g}] "
-                f"(e.g. fog) clipped to {a:g}"
+                CountedWarning(
+                    f"{src}: {{n}} {quantity} value(s) in ({a:g}, {b:g}] "
+                    f"(e.g. fog) clipped to {a:g}",
+                    m,
+                )
             )
             v[m] = a
     return v, warnings

@@ -23,6 +23,7 @@ from collections.abc import Mapping
 
 import equinox as eqx
 import jax.numpy as jnp
+import jax.tree_util as jtu
 from equinox import AbstractVar
 from jaxtyping import Array
 
@@ -295,6 +296,41 @@ class Scene(eqx.Module):
             phys = {k: x for k, x in v.items() if "." not in k and not _is_noise(k)}
             out[s.name] = s.simulate(phys)
         return out
+
+    @property
+    def n_steps(self) -> int:
+        """The number of model steps (the length of every driver series)."""
+        return int(jnp.shape(self.surfaces[0].drivers.shortwave)[0])
+
+    def pad_steps(self, n: int) -> "Scene":
+        """The scene over ``n`` ≥ :attr:`n_steps` steps: every per-step series (each
+        surface's drivers, a sensor's per-step geometry) extended by repeating its last
+        value. The first :attr:`n_steps` predictions are unchanged (each step depends only
+        on the ones before it); the extra ones are padding, to be masked. A scene whose
+        initial state depends on its drivers' length (``spin_up="cyclic"``) is returned as
+        it is. :func:`invphys.fit.fit_problem` pads to a few lengths so that logs of
+        different lengths share one compiled solver.
+        """
+        m = self.n_steps
+        if n < m:
+            raise ValueError(f"pad_steps: n = {n} is shorter than the scene's {m} steps")
+        if n == m or any(s.model.spin_up != "none" for s in self.surfaces):
+            return self
+
+        def pad(x):
+            if not eqx.is_array(x) or jnp.ndim(x) == 0 or jnp.shape(x)[0] != m:
+                return x
+            widths = [(0, n - m)] + [(0, 0)] * (jnp.ndim(x) - 1)
+            return jnp.pad(jnp.asarray(x), widths, mode="edge")
+
+        surfaces = tuple(
+            eqx.tree_at(
+                lambda s: s.drivers, s, Drivers(*(None if f is None else pad(f) for f in s.drivers))
+            )
+            for s in self.surfaces
+        )
+        sensors = tuple(jtu.tree_map(pad, sen) for sen in self.sensors)
+        return eqx.tree_at(lambda sc: (sc.surfaces, sc.sensors), self, (surfaces, sensors))
 
     def predict(self, values: Mapping) -> dict[str, jnp.ndarray]:
         """Every sensor's predicted series for the parameter ``values``."""
