@@ -24,6 +24,7 @@ from collections.abc import Mapping
 import equinox as eqx
 import jax.numpy as jnp
 import jax.tree_util as jtu
+import numpy as np
 from equinox import AbstractVar
 from jaxtyping import Array
 
@@ -321,7 +322,8 @@ class Scene(eqx.Module):
             if not eqx.is_array(x) or jnp.ndim(x) == 0 or jnp.shape(x)[0] != m:
                 return x
             widths = [(0, n - m)] + [(0, 0)] * (jnp.ndim(x) - 1)
-            return jnp.pad(jnp.asarray(x), widths, mode="edge")
+            # NumPy, not jnp.pad: an eager jnp.pad compiles anew for every input length
+            return np.pad(np.asarray(x), widths, mode="edge")
 
         surfaces = tuple(
             eqx.tree_at(
