@@ -215,7 +215,8 @@ def _summary_words(result: dict) -> list[str]:
         words.append(misfit)
     words.append(
         f"Model: {result.get('model', {}).get('description', 'see the model section')}. "
-        f"{fit.get('n_free', '?')} free parameters fitted to {fit.get('n_data', '?')} "
+        f"{fit.get('n_free', '?')} free parameter{'' if fit.get('n_free') == 1 else 's'} "
+        f"fitted to {fit.get('n_data', '?')} "
         f"observations by {fit.get('method', '?')}"
         + (
             f" with the robust {fit['loss']} loss (f_scale {_fmt(fit.get('f_scale'), 3)})."
