@@ -46,6 +46,8 @@ __all__ = [
     "normalise_rgb",
     "BodyColour",
     "body_colour",
+    "body_colour_regions",
+    "BODY_COLOUR_COLUMNS",
     "illuminant_colour",
     "angular_error_deg",
     "render_camera_rgb",
@@ -469,6 +471,104 @@ def body_colour(
         flags=tuple(flags),
         method=method,
     )
+
+
+#: Columns of :func:`body_colour_regions`'s table (the paper's Table format plus the checks).
+BODY_COLOUR_COLUMNS = (
+    "region",
+    "method",
+    "r",
+    "g",
+    "b",
+    "ratio_21",
+    "ratio_31",
+    "n_pixels",
+    "n_used",
+    "n_clipped",
+    "flags",
+)
+
+
+def body_colour_regions(
+    pixels: Pixels,
+    labels: ArrayLike,
+    methods: Sequence[str] = BODY_COLOUR_METHODS,
+    *,
+    saturated: ArrayLike | None = None,
+    min_pixels: int = 3,
+    **kwargs,
+) -> list[dict]:
+    """Body colour (eqs. 22–23) of every labelled region, by each method.
+
+    Parameters
+    ----------
+    pixels
+        ``(m, 3)`` linear RGB (e.g. every pixel and frame of a stack, flattened), NaN =
+        missing. [camera units]
+    labels
+        ``(m,)`` integer region of each row; 0 (and negative) = no region.
+    methods
+        Any of :data:`BODY_COLOUR_METHODS` (default both: plain and robust SVD).
+    saturated
+        ``(m,)`` bool: rows clipped in the raw data. They count in ``n_clipped`` and are
+        handed to :func:`body_colour` above its ``saturation_level`` so that ``"robust"``
+        ``"robust"`` drops them (``"svd"`` keeps every row, as the paper); ``None``:
+        :func:`body_colour`'s own ``saturation_level`` check.
+    min_pixels
+        Regions with fewer finite rows are reported with NaN colour and the flag
+        ``"too few pixels"``.
+    **kwargs
+        Passed to :func:`body_colour` (``ratio_21_max``, ``trim_factor``, ...).
+
+    Returns
+    -------
+    list of dict
+        One row per (region, method) with the keys :data:`BODY_COLOUR_COLUMNS`: the unit
+        colour ``r, g, b``, σ₂/σ₁, σ₃/σ₁, pixel counts and the flags joined by ``"; "``.
+    """
+    P = np.asarray(pixels, dtype=float)
+    lab = np.asarray(labels)
+    if P.ndim != 2 or P.shape[1] != 3 or lab.shape != (P.shape[0],):
+        raise ValueError(
+            f"pixels must be (m, 3) and labels (m,); got {P.shape} and {lab.shape}"
+        )
+    if lab.dtype.kind not in "iu":
+        raise ValueError(f"labels must be integers; got dtype {lab.dtype}")
+    sat = None if saturated is None else np.asarray(saturated, bool)
+    level = kwargs.pop("saturation_level", 1.0)
+    rows = []
+    for r in np.unique(lab[lab > 0]):
+        sel = lab == r
+        C = P[sel]
+        clipped = None if sat is None else sat[sel]
+        for method in methods:
+            X = C
+            if clipped is not None and method == "robust":  # clipped in the raw data: dropped
+                X = np.where(clipped[:, None], np.nan, C)
+            finite = np.all(np.isfinite(X), axis=1)
+            row = {"region": int(r), "method": method, "n_pixels": int(sel.sum())}
+            if int(finite.sum()) < max(min_pixels, 3):
+                row.update(r=np.nan, g=np.nan, b=np.nan, ratio_21=np.nan, ratio_31=np.nan,
+                           n_used=0, n_clipped=0, flags="too few pixels")  # fmt: skip
+            else:
+                lvl = level if clipped is None else None
+                res = body_colour(X, method, nan_policy="omit", saturation_level=lvl, **kwargs)
+                n_clip = res.n_clipped if clipped is None else int(clipped.sum())
+                flags = list(res.flags)
+                if n_clip and FLAG_CLIPPED not in flags:
+                    flags.insert(0, FLAG_CLIPPED)
+                row.update(
+                    r=float(res.colour[0]),
+                    g=float(res.colour[1]),
+                    b=float(res.colour[2]),
+                    ratio_21=res.ratio_21,
+                    ratio_31=res.ratio_31,
+                    n_used=res.n_used,
+                    n_clipped=n_clip,
+                    flags="; ".join(flags),
+                )
+            rows.append({k: row[k] for k in BODY_COLOUR_COLUMNS})
+    return rows
 
 
 def illuminant_colour(
