@@ -50,7 +50,7 @@ def test_grass_surfaces_are_closer_to_each_other_than_to_concrete_or_brick(table
 
 def _concrete_like():
     wl = np.arange(380.0, 781.0, 5.0)
-    return colour.SpectralDistribution(dict(zip(wl, 0.20 + 0.12 * (wl - 380) / 400)))
+    return colour.SpectralDistribution(dict(zip(wl, 0.20 + 0.12 * (wl - 380) / 400, strict=True)))
 
 
 def _labelled_scene(rng, fraction=0.20, m=400, noise=0.002):

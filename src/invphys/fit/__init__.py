@@ -6,6 +6,10 @@ from ._batch import BatchResult as BatchResult
 from ._batch import BatchStatus as BatchStatus
 from ._batch import least_squares_batch as least_squares_batch
 from ._chain import ChainFileError as ChainFileError
+from ._colour import ColourMaps as ColourMaps
+from ._colour import RegionFit as RegionFit
+from ._colour import fit_colour_pixels as fit_colour_pixels
+from ._colour import fit_colour_regions as fit_colour_regions
 from ._chain import ChainStore as ChainStore
 from ._chain import Checkpoint as Checkpoint
 from ._chain import MemoryChain as MemoryChain
@@ -49,6 +53,10 @@ __all__ = [
     "BatchResult",
     "BatchStatus",
     "ChainFileError",
+    "ColourMaps",
+    "RegionFit",
+    "fit_colour_pixels",
+    "fit_colour_regions",
     "ChainStore",
     "Checkpoint",
     "MemoryChain",

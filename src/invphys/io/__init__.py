@@ -39,6 +39,8 @@ from ._maps import write_maps as write_maps
 from ._surfrad import SURFRAD_COLUMNS as SURFRAD_COLUMNS
 from ._surfrad import read_surfrad as read_surfrad
 from ._surfrad import surfrad_site as surfrad_site
+from ._colour import ColourStack as ColourStack
+from ._colour import read_colour_stack as read_colour_stack
 from ._video import Video as Video
 from ._video import check_video_time as check_video_time
 from ._video import read_video as read_video
@@ -67,6 +69,8 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_video_time",
+    "ColourStack",
+    "read_colour_stack",
     "check_range",
     "convert",
     "file_sha256",
