@@ -99,6 +99,8 @@ def _cmd_fit_pixels(args: argparse.Namespace) -> int:
     from .workflow import check_output_folder
 
     check_output_folder(out, run)
+    if run.colour_videos and not run.videos:
+        return _fit_colour_pixels(run, out, args)
     try:
         if args.tiles:
             from .batch import fit_pixels_tiled
@@ -129,6 +131,46 @@ def _cmd_fit_pixels(args: argparse.Namespace) -> int:
         c = ", ".join(f"{v} {k.lower().replace('_', ' ')}" for k, v in maps.counts().items() if v)
         print(f"invphys fit-pixels: {maps.shape[0]} x {maps.shape[1]} pixels: {c}")
         print(f"wrote {path}")
+    return 0
+
+
+def _fit_colour_pixels(run, out, args) -> int:
+    from .internal._errors import InputError
+    from .workflow import fit_run_colour_maps
+
+    try:
+        maps, paths = fit_run_colour_maps(run, out, chunk_size=args.chunk_size)
+    except (InputError, ImportError) as e:
+        raise UsageError(str(e)) from None
+    if not args.quiet:
+        c = ", ".join(f"{v} {k.lower().replace('_', ' ')}" for k, v in maps.counts().items() if v)
+        print(f"invphys fit-pixels: {maps.shape[0]} x {maps.shape[1]} colour pixels: {c}")
+        r = maps.regions
+        if r is not None and "roughness" in r.values:
+            for j, lab in enumerate(r.labels):
+                v, e = r.values["roughness"][j], r.stderr["roughness"][j]
+                print(f"  region {lab}: roughness {v:.4f} ± {e:.4f} ({r.n_pixels[j]} pixels)")
+        for p in paths:
+            print(f"wrote {p}")
+    return 0
+
+
+def _cmd_body_colour(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .internal._errors import InputError
+    from .workflow import write_body_colour
+
+    run = _load(args.run)
+    out = Path(args.out or run.output.dir)
+    try:
+        paths = write_body_colour(run, out)
+    except InputError as e:
+        raise UsageError(str(e)) from None
+    if not args.quiet:
+        print((paths[1]).read_text(encoding="utf-8"))
+        for p in paths:
+            print(f"wrote {p}")
     return 0
 
 
@@ -291,12 +333,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     fpx = sub.add_parser(
         "fit-pixels",
-        help="fit every pixel of a thermal video independently; write maps.nc",
+        help="fit every pixel of a thermal video or a colour stack independently; write maps.nc",
         description=(
             "Fit the run file's video sensor ([[sensors]] with video = FILE: a (time, y, x) "
             "stack in NetCDF, NPZ or HDF5) pixel by pixel with the run's model and weather "
             "log, and write OUT/maps.nc: each free parameter and its _stderr on (y, x), "
-            "status (codes in the file's attributes), rmse, n_valid, n_saturated."
+            "status (codes in the file's attributes), rmse, n_valid, n_saturated. A colour "
+            'stack ([[sensors]] kind = "rgb" with video) gives maps of the band '
+            "reflectances, specular_reflectance and roughness (or shininess), n_dark and, "
+            "with labels, each region's shared fit (also in OUT/regions.csv)."
         ),
     )
     fpx.add_argument("run", metavar="RUN.toml", help="the run file (with a video sensor)")
@@ -324,6 +369,21 @@ def build_parser() -> argparse.ArgumentParser:
     fpx.add_argument("--scheduler", help="a running dask scheduler's address for --tiles")
     fpx.add_argument("--quiet", action="store_true", help="print nothing on success")
     fpx.set_defaults(func=_cmd_fit_pixels)
+
+    bcol = sub.add_parser(
+        "body-colour",
+        help="body colour of each labelled region of a colour stack (SVD, eqs. 22-23)",
+        description=(
+            'For the run file\'s colour stack ([[sensors]] kind = "rgb" with video and '
+            "labels), the normalised body colour C_b of each labelled region by the plain "
+            "and the robust uncentred SVD of its pixels, with the sigma2/sigma1 and "
+            "sigma3/sigma1 checks; written to OUT/body_colour.csv and OUT/body_colour.md."
+        ),
+    )
+    bcol.add_argument("run", metavar="RUN.toml", help="the run file (with a colour stack)")
+    bcol.add_argument("--out", help="output folder (default: the run file's [output] dir)")
+    bcol.add_argument("--quiet", action="store_true", help="print nothing on success")
+    bcol.set_defaults(func=_cmd_body_colour)
 
     report = sub.add_parser(
         "report",

@@ -36,6 +36,8 @@ __all__ = [
     "code_fingerprint",
     "describe_run",
     "fit_run",
+    "fit_run_colour_maps",
+    "write_body_colour",
     "laplace_interval",
     "result_parameters",
     "simulate_run",
@@ -831,3 +833,86 @@ def simulate_run(run, out: str | Path, values: Mapping[str, float] | None = None
     path = out / "simulation.csv"
     atomic_write_text(path, df.to_csv())
     return path
+
+
+# ------------------------------------------------------------------ colour image stacks
+_BODY_COLOUR_COLUMNS = (
+    "region", "method", "r", "g", "b", "ratio_21", "ratio_31", "n_pixels", "n_used",
+    "n_clipped", "flags",
+)  # fmt: skip
+
+
+def _csv(rows: list[dict], columns) -> str:
+    import pandas as pd
+
+    return pd.DataFrame(rows, columns=list(columns)).to_csv(index=False, float_format="%.6g")
+
+
+def write_body_colour(run, out: str | Path, rows: list[dict] | None = None) -> list[Path]:
+    """``invphys body-colour``: the body colour of each labelled region of the run's colour
+    stack (eqs. 22–23, plain and robust SVD) written to ``OUT/body_colour.csv`` and
+    ``OUT/body_colour.md`` (the paper's table: region, normalised C_b, σ₂/σ₁, σ₃/σ₁),
+    each atomically. ``rows``: from :func:`invphys.build.run_body_colour` (computed here
+    when ``None``). Returns the paths written."""
+    from .build import run_body_colour
+    from .io._atomic import atomic_write_text
+
+    out = check_output_folder(out, run)
+    rows = run_body_colour(run) if rows is None else rows
+    cs = run.colour_videos[0]
+    lines = [
+        "# Body colour by region",
+        "",
+        f"Run file `{run.path.name}`, stack `{cs.path.name}` ({cs.encoding}); the normalised "
+        "body colour C_b of each region from the uncentred SVD of its pixels (every pixel "
+        "and frame), plain and robust (clipped pixels dropped, highlights trimmed). "
+        "σ₂/σ₁ measures specular content or colour non-uniformity; σ₃/σ₁ departure from the "
+        "two-colour model (clipping, encoded input, mixed materials).",
+        "",
+        "| region | method | C_b (R, G, B) | σ₂/σ₁ | σ₃/σ₁ | pixels used | clipped | flags |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['region']} | {r['method']} | ({r['r']:.3f}, {r['g']:.3f}, {r['b']:.3f}) | "
+            f"{r['ratio_21']:.4f} | {r['ratio_31']:.4f} | {r['n_used']} of {r['n_pixels']} | "
+            f"{r['n_clipped']} | {r['flags'] or '—'} |"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    return [
+        atomic_write_text(out / "body_colour.csv", _csv(rows, _BODY_COLOUR_COLUMNS)),
+        atomic_write_text(out / "body_colour.md", "\n".join(lines) + "\n"),
+    ]
+
+
+def fit_run_colour_maps(run, out: str | Path, **overrides: Any):
+    """``invphys fit-pixels`` on a colour stack: the per-pixel (and per-region) fit of
+    :func:`invphys.build.fit_run_colour`, written to ``OUT/maps.nc`` (and, with labels,
+    ``OUT/regions.csv``: each region's shared values and standard errors), atomically.
+    Returns ``(maps, paths)``."""
+    from .build import fit_run_colour
+    from .io import write_maps
+    from .io._atomic import atomic_write_text
+
+    out = check_output_folder(out, run)
+    maps = fit_run_colour(run, **overrides)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [
+        write_maps(
+            maps, out / "maps.nc", attrs={"run_file": str(run.path), "run_sha256": run.run_sha256}
+        )
+    ]
+    r = maps.regions
+    if r is not None:
+        rows = []
+        for j, lab in enumerate(r.labels):
+            row: dict[str, Any] = {"region": int(lab), "status": int(r.status[j])}
+            for k in r.values:
+                row[k] = float(r.values[k][j])
+                row[f"{k}_stderr"] = float(r.stderr[k][j])
+            row.update(n_pixels=int(r.n_pixels[j]), rmse=float(r.rmse[j]))
+            rows.append(row)
+        cols = ["region", "status"]
+        cols += [c for k in r.values for c in (k, f"{k}_stderr")] + ["n_pixels", "rmse"]
+        paths.append(atomic_write_text(out / "regions.csv", _csv(rows, cols)))
+    return maps, paths

@@ -5,6 +5,9 @@ logs, aligned onto the model grid) → :class:`Run`; :func:`build_problem` turns
 :class:`invphys.fit.Problem` the fit and the sampler use.
 """
 
+from ._colour import colour_run_inputs as colour_run_inputs
+from ._colour import fit_run_colour as fit_run_colour
+from ._colour import run_body_colour as run_body_colour
 from ._data import InputFile as InputFile
 from ._data import Observation as Observation
 from ._data import RunData as RunData
@@ -23,6 +26,9 @@ __all__ = [
     "Run",
     "RunData",
     "build_problem",
+    "colour_run_inputs",
+    "fit_run_colour",
+    "run_body_colour",
     "fit_run_pixels",
     "load_data",
     "load_run",

@@ -119,6 +119,11 @@ def load_data(spec: RunSpec) -> RunData:
     warnings: list[str] = list(spec.warnings)
     inputs = [InputFile("run", spec.path.resolve(), spec.text_sha256)]
     inputs += [InputFile(f"video:{v.name}", v.path, file_sha256(v.path)) for v in spec.videos]
+    inputs += [
+        InputFile(f"colour_video:{v.name}", v.path, file_sha256(v.path))
+        for v in spec.colour_videos
+        if v.path.is_file()
+    ]
     tables = _read_logs(spec, _column_requests(spec), inputs, warnings)
     grid = _model_grid(spec, tables)
     drivers, obs_raw, alignment = _align(spec, tables, grid)
@@ -431,7 +436,7 @@ def _initial_temperatures(spec: RunSpec, t_air: np.ndarray) -> tuple[Surface, ..
 def _undetermined(spec, surfaces, sensors, observations, drivers, driver_ok, grid) -> list[str]:
     """Warnings for free parameters the data cannot determine."""
     out = []
-    seen = {s.surface for s in sensors} | {v.surface for v in spec.videos}
+    seen = {s.surface for s in sensors} | {v.surface for v in (*spec.videos, *spec.colour_videos)}
     for s in surfaces:
         free = [n for n, p in s.params.items() if not p.fixed]
         if s.name not in seen and free:
@@ -460,7 +465,7 @@ def _daylight(spec, observations, drivers, driver_ok, grid) -> tuple[bool, str]:
     usable = np.zeros(len(grid), dtype=bool)
     for o in observations.values():
         usable |= o.mask
-    if spec.videos:
+    if spec.videos or spec.colour_videos:
         usable |= driver_ok
     if spec.model.incoming_radiation == "measured":
         sw = drivers["shortwave_down"]

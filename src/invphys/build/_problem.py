@@ -64,7 +64,9 @@ def build_problem(run: Run) -> Problem:
     )
     zen = np.asarray(pos["zenith"], dtype=float)
     az = np.asarray(pos["azimuth"], dtype=float)
-    sw = horizontal_shortwave(run.model.incoming_radiation, zen, pos["day_angle"], drv)
+    sw = horizontal_shortwave(
+        run.model.incoming_radiation, zen, pos["day_angle"], drv, times=run.time[a:b]
+    )
     lw = sky_longwave(run.model.sky_longwave, drv)
     planes = {s.name: plane_irradiance(zen, az, s.tilt, s.azimuth, sw, lw) for s in run.surfaces}
     cos_zen = {s.name: np.cos(zen) if s.albedo_model == "zenith" else None for s in run.surfaces}

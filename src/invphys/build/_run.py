@@ -20,6 +20,7 @@ import numpy as np
 
 from ..config._convert import settings_sha256
 from ..config._objects import (
+    ColourVideoSensor,
     LogSpec,
     ModelOptions,
     RGBSensor,
@@ -94,6 +95,9 @@ class Run(_OnGrid, _RunSource):
     videos
         Video sensors (``[[sensors]]`` with ``video = "..."``), fitted per pixel by
         :func:`invphys.fit.fit_pixels`; not part of :func:`build_problem`'s problem.
+    colour_videos
+        Colour image stacks (``[[sensors]] kind = "rgb"`` with ``video``), fitted per pixel
+        and per region by :func:`invphys.build.fit_run_colour`; not part of the problem.
     rgb_sensors
         Visible cameras (``[[sensors]] kind = "rgb"``): each adds three channel observations
         ``<name>_r``/``_g``/``_b`` to :attr:`observations` and to the problem.
@@ -108,6 +112,7 @@ class Run(_OnGrid, _RunSource):
     warnings: tuple[str, ...]
     videos: tuple[VideoSensor, ...] = ()
     rgb_sensors: tuple[RGBSensor, ...] = ()
+    colour_videos: tuple[ColourVideoSensor, ...] = ()
 
     @property
     def n_steps(self) -> int:
@@ -279,4 +284,5 @@ def _join(spec, data: RunData) -> Run:
         warnings=type(data.warnings)([*data.warnings, *plausible]),
         videos=spec.videos,
         rgb_sensors=spec.rgb_sensors,
+        colour_videos=spec.colour_videos,
     )

@@ -10,6 +10,7 @@ from ._convert import Key as Key
 from ._convert import settings_sha256 as settings_sha256
 from ._objects import RGB_CHANNELS as RGB_CHANNELS
 from ._objects import Calibration as Calibration
+from ._objects import ColourVideoSensor as ColourVideoSensor
 from ._objects import LogSpec as LogSpec
 from ._objects import ModelOptions as ModelOptions
 from ._objects import RGBSensor as RGBSensor
@@ -24,6 +25,7 @@ from ._read import read_spec as read_spec
 from ._schema import DRIVER_QUANTITIES as DRIVER_QUANTITIES
 from ._schema import SENSOR_KINDS as SENSOR_KINDS
 from ._schema import CalibrationSpec as CalibrationSpec
+from ._schema import ColourVideoSensorSpec as ColourVideoSensorSpec
 from ._schema import FitSettings as FitSettings
 from ._schema import FitSpec as FitSpec
 from ._schema import LogFileSpec as LogFileSpec
@@ -68,6 +70,8 @@ __all__ = [
     "SiteSpec",
     "Surface",
     "SurfaceSpec",
+    "ColourVideoSensor",
+    "ColourVideoSensorSpec",
     "VideoSensor",
     "VideoSensorSpec",
     "read_spec",

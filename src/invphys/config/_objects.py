@@ -20,6 +20,7 @@ from ..internal._logspec import ColumnRequest
 __all__ = [
     "RGB_CHANNELS",
     "Calibration",
+    "ColourVideoSensor",
     "LogSpec",
     "ModelOptions",
     "RGBSensor",
@@ -187,6 +188,37 @@ class VideoSensor:
     sigma: float | None
     mask: Path | None
     band: tuple[float, float] | None
+
+
+@dataclasses.dataclass(frozen=True)
+class ColourVideoSensor:
+    """A ``[[sensors]]`` table with ``kind = "rgb"`` and ``video``: a colour image stack (read
+    by :func:`invphys.io.read_colour_stack`) fitted per pixel and per labelled region.
+    Angles in radians; ``mask``, ``labels``, ``normals`` are ``.npy`` files or ``None``;
+    levels in raw units, ``dark_level`` and ``sigma`` at full scale 1."""
+
+    name: str
+    path: Path
+    times: Path | None
+    encoding: str
+    black_level: float
+    white_level: float | None
+    saturation: float | None
+    dark_level: float
+    surface: str
+    mask: Path | None
+    labels: Path | None
+    normals: Path | None
+    view_zenith: float
+    view_azimuth: float
+    roll: float
+    focal_length: float | None
+    principal_point: tuple[float, float] | None
+    illuminant_colour: tuple[float, float, float]
+    sky_colour: tuple[float, float, float] | None
+    brdf: str
+    variant: str
+    sigma: float | None
 
 
 @dataclasses.dataclass(frozen=True)

@@ -43,6 +43,7 @@ from ._convert import (
 )
 from ._objects import (
     Calibration,
+    ColourVideoSensor,
     LogSpec,
     ModelOptions,
     RGBSensor,
@@ -59,6 +60,7 @@ from ._schema import (
     SENSOR_QUANTITY,
     STATION_FORMATS,
     CalibrationSpec,
+    ColourVideoSensorSpec,
     ColumnSpec,
     FitSpec,
     LogFileSpec,
@@ -138,6 +140,7 @@ class RunSpec:
     output: OutputSettings
     warnings: tuple[str, ...]
     ctx: _Ctx = dataclasses.field(repr=False, compare=False)
+    colour_videos: tuple[ColourVideoSensor, ...] = ()
 
 
 def read_spec(path: str | Path) -> RunSpec:
@@ -162,6 +165,7 @@ def read_spec(path: str | Path) -> RunSpec:
     sensor_tables = _sensor_tables(ctx, raw_sensors)
     names = tuple(n for n, _ in surf_tables)
     sensors, videos, rgbs, sensors_s = _read_sensors(ctx, sensor_tables, logs, names)
+    colour_videos = sensors_s.pop("colour_objects")
     root.done()
     surfaces, from_data, surfaces_s = _read_surfaces(ctx, surf_tables, model, logs)
     _enough_walkers(mc_t, mcmc, surfaces, [d.sensor for d in sensors])
@@ -179,6 +183,8 @@ def read_spec(path: str | Path) -> RunSpec:
         settings["video_sensors"] = sensors_s["video"]
     if sensors_s["rgb"]:
         settings["rgb_sensors"] = sensors_s["rgb"]
+    if sensors_s["colour_video"]:
+        settings["colour_video_sensors"] = sensors_s["colour_video"]
     return RunSpec(
         path=path,
         text_sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
@@ -199,6 +205,7 @@ def read_spec(path: str | Path) -> RunSpec:
         output=OutputSettings((ctx.dir / out.dir).resolve()),
         warnings=tuple(ctx.warnings),
         ctx=ctx,
+        colour_videos=tuple(colour_videos),
     )
 
 
@@ -440,8 +447,8 @@ def _required_drivers(ctx: _Ctx, s: ModelSpec, mapped: set[str]) -> list[str]:
     need = [("air_temperature", "always")]
     if s.wind_speed is None:
         need.append(("wind_speed", "always"))
-    if s.incoming_radiation == "measured":
-        need.append(("shortwave_down", 'incoming_radiation = "measured"'))
+    if s.incoming_radiation in ("measured", "erbs", "dirint"):
+        need.append(("shortwave_down", f'incoming_radiation = "{s.incoming_radiation}"'))
     if s.incoming_radiation == "model1":
         need.append(("relative_humidity", 'incoming_radiation = "model1" (precipitable water)'))
     if s.sky_longwave == "measured":
@@ -901,11 +908,17 @@ def _sensor_tables(ctx: _Ctx, raw_sensors: list) -> list[tuple[str, _Table]]:
 def _read_sensors(ctx: _Ctx, sensor_tables, logs: Mapping[str, LogSpec], surface_names):
     """Every ``[[sensors]]`` table: log sensors, video sensors and visible cameras."""
     drafts, videos, rgbs = [], [], []
-    settings: dict[str, list] = {"log": [], "video": [], "rgb": []}
+    settings: dict[str, list] = {
+        "log": [], "video": [], "rgb": [], "colour_video": [], "colour_objects": []
+    }  # fmt: skip
     context = {"logs": logs, "surface_names": surface_names}
     for _name, st in sensor_tables:
         kind = st.take("kind", "str", REQUIRED, SENSOR_KINDS)
-        if kind == "rgb":
+        if kind == "rgb" and st.has("video"):
+            cs, cset = _read_colour_video_sensor(ctx, st, context)
+            settings["colour_objects"].append(cs)
+            settings["colour_video"].append(cset)
+        elif kind == "rgb":
             rs, rset = _read_rgb_sensor(ctx, st, context)
             rgbs.append(rs)
             settings["rgb"].append(rset)
@@ -1044,6 +1057,43 @@ def _read_video_sensor(ctx: _Ctx, st: _Table, context: Mapping):
         _band_si(ctx, st, s.band, s.band_unit),
     )
     return vs, dataclasses.asdict(s)
+
+
+def _read_colour_video_sensor(ctx: _Ctx, st: _Table, context: Mapping):
+    """``[[sensors]] kind = "rgb"`` with ``video``: a colour image stack."""
+    s = convert(st, ColourVideoSensorSpec, context)
+    npy = "an existing .npy file"
+
+    def opt(k: str, v: str | None, expected: str = npy) -> Path | None:
+        return None if v is None else _existing(ctx, st, k, v, expected)
+
+    sensor = ColourVideoSensor(
+        name=s.name,
+        path=_existing(ctx, st, "video", s.video, "an existing file or folder of frames"),
+        times=opt("times", s.times, "an existing CSV file"),
+        encoding=s.encoding,
+        black_level=float(s.black_level),
+        white_level=None if s.white_level is None else float(s.white_level),
+        saturation=None if s.saturation is None else float(s.saturation),
+        dark_level=float(s.dark_level),
+        surface=s.surface,
+        mask=opt("mask", s.mask),
+        labels=opt("labels", s.labels),
+        normals=opt("normals", s.normals),
+        view_zenith=math.radians(s.view_zenith),
+        view_azimuth=math.radians(s.view_azimuth % 360.0),
+        roll=math.radians(s.roll),
+        focal_length=s.focal_length,
+        principal_point=None
+        if s.principal_point is None
+        else (float(s.principal_point[0]), float(s.principal_point[1])),
+        illuminant_colour=tuple(s.illuminant_colour),  # pyright: ignore[reportArgumentType]
+        sky_colour=None if s.sky_colour is None else tuple(s.sky_colour),  # pyright: ignore
+        brdf=s.brdf,
+        variant=s.variant,
+        sigma=s.sigma,
+    )
+    return sensor, dataclasses.asdict(s)
 
 
 def _existing(ctx: _Ctx, st: _Table, key: str, name: str, expected: str) -> Path:

@@ -6,13 +6,13 @@ from ._batch import BatchResult as BatchResult
 from ._batch import BatchStatus as BatchStatus
 from ._batch import least_squares_batch as least_squares_batch
 from ._chain import ChainFileError as ChainFileError
+from ._chain import ChainStore as ChainStore
+from ._chain import Checkpoint as Checkpoint
+from ._chain import MemoryChain as MemoryChain
 from ._colour import ColourMaps as ColourMaps
 from ._colour import RegionFit as RegionFit
 from ._colour import fit_colour_pixels as fit_colour_pixels
 from ._colour import fit_colour_regions as fit_colour_regions
-from ._chain import ChainStore as ChainStore
-from ._chain import Checkpoint as Checkpoint
-from ._chain import MemoryChain as MemoryChain
 from ._diagnostics import Diagnostics as Diagnostics
 from ._diagnostics import diagnose as diagnose
 from ._fusion import FusionReport as FusionReport

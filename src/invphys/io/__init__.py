@@ -25,6 +25,8 @@ from ._atomic import atomic_write_text as atomic_write_text
 from ._bsrn import BSRN_COLUMNS as BSRN_COLUMNS
 from ._bsrn import read_bsrn as read_bsrn
 from ._chain import ChainFile as ChainFile
+from ._colour import ColourStack as ColourStack
+from ._colour import read_colour_stack as read_colour_stack
 from ._flux import FLUX_VARIABLES as FLUX_VARIABLES
 from ._flux import read_flux_log as read_flux_log
 from ._logs import ColumnRequest as ColumnRequest
@@ -39,8 +41,6 @@ from ._maps import write_maps as write_maps
 from ._surfrad import SURFRAD_COLUMNS as SURFRAD_COLUMNS
 from ._surfrad import read_surfrad as read_surfrad
 from ._surfrad import surfrad_site as surfrad_site
-from ._colour import ColourStack as ColourStack
-from ._colour import read_colour_stack as read_colour_stack
 from ._video import Video as Video
 from ._video import check_video_time as check_video_time
 from ._video import read_video as read_video

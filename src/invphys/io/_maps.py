@@ -9,18 +9,22 @@ from typing import TYPE_CHECKING, Any
 from ._atomic import atomic_write_with
 
 if TYPE_CHECKING:
+    from ..fit._colour import ColourMaps
     from ..fit._pixels import PixelMaps
 
 __all__ = ["write_maps"]
 
 
-def write_maps(maps: PixelMaps, path: str | Path, attrs: Mapping[str, Any] | None = None) -> Path:
+def write_maps(
+    maps: PixelMaps | ColourMaps, path: str | Path, attrs: Mapping[str, Any] | None = None
+) -> Path:
     """Write ``maps`` to a NetCDF file (``maps.nc``) atomically.
 
     Parameters
     ----------
     maps
-        From :func:`invphys.fit.fit_pixels`.
+        From :func:`invphys.fit.fit_pixels` (or :func:`invphys.fit.fit_colour_pixels`: with
+        ``n_dark`` and the regions' ``region_<parameter>`` on a ``region`` axis).
     path
         Output file; written to a temporary file in the same folder and renamed.
     attrs

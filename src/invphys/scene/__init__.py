@@ -1,10 +1,11 @@
 """Layer 2, scenes: surfaces and sensors composed into one forward model."""
 
 from . import _scene
+from ._camera import pinhole_to_viewer as pinhole_to_viewer
 from ._scene import *  # noqa: F403  (the names of ``_scene.__all__``, listed once there)
 from ._spectral import DEFAULT_CAMERA as DEFAULT_CAMERA
 from ._spectral import broadband_albedo as broadband_albedo
 from ._spectral import solar_band_weights as solar_band_weights
 
-__all__ = ["DEFAULT_CAMERA", "broadband_albedo", "solar_band_weights"]
+__all__ = ["DEFAULT_CAMERA", "broadband_albedo", "pinhole_to_viewer", "solar_band_weights"]
 __all__ += _scene.__all__

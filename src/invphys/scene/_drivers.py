@@ -28,7 +28,9 @@ __all__ = [
 ]
 
 #: Choices of the incoming shortwave: logged, or docs/physics.md's Model 1 / Model 2.
-INCOMING_RADIATION_MODELS = ("measured", "model1", "model2")
+INCOMING_RADIATION_MODELS = ("measured", "model1", "model2", "erbs", "dirint")
+#: The choices that split a logged global horizontal shortwave with a pvlib decomposition.
+DECOMPOSITION_MODELS = ("erbs", "dirint")
 #: Choices of the sky's long-wave irradiance: logged, or one of three clear-sky models.
 SKY_LONGWAVE_MODELS = ("measured", "idso_jackson", "brutsaert", "swinbank")
 
@@ -56,8 +58,48 @@ class PlaneIrradiance(NamedTuple):
     longwave: np.ndarray | jax.Array
 
 
+def _decomposed(model, zenith, day_angle, drivers, times) -> HorizontalShortwave:
+    """The logged global horizontal split into beam and diffuse by pvlib (Erbs or DIRINT)."""
+    try:
+        from pvlib import irradiance  # noqa: PLC0415
+    except ImportError as e:  # pragma: no cover - pvlib is in the test and spa extras
+        raise ImportError(
+            f'incoming_radiation = "{model}" needs pvlib: pip install "invphys[spa]"'
+        ) from e
+    ghi = np.clip(np.asarray(drivers["shortwave_down"], dtype=float), 0.0, None)
+    zen_deg = np.degrees(np.asarray(zenith, dtype=float))
+    if model == "erbs":
+        doy = 1.0 + np.asarray(day_angle, dtype=float) * 365.0 / (2.0 * np.pi)
+        out = irradiance.erbs(ghi, zen_deg, doy)
+        dni, dhi = np.asarray(out["dni"], float), np.asarray(out["dhi"], float)
+    else:
+        if times is None:
+            raise ValueError('incoming_radiation = "dirint" needs the steps\' times')
+        import pandas as pd  # noqa: PLC0415
+
+        idx = pd.DatetimeIndex(times)
+        p = drivers.get("pressure")
+        dni = np.asarray(
+            irradiance.dirint(
+                pd.Series(ghi, index=idx),
+                pd.Series(zen_deg, index=idx),
+                idx,
+                pressure=101325.0 if p is None else pd.Series(np.asarray(p, float), index=idx),
+            ),
+            dtype=float,
+        )
+        dni = np.nan_to_num(dni, nan=0.0)
+        cosz = np.clip(np.cos(np.asarray(zenith, dtype=float)), 0.0, None)
+        dhi = np.clip(ghi - dni * cosz, 0.0, None)
+    return HorizontalShortwave(ghi, np.clip(np.nan_to_num(dni), 0.0, None), np.nan_to_num(dhi))
+
+
 def horizontal_shortwave(
-    model: str, zenith: np.ndarray, day_angle: np.ndarray, drivers: Mapping[str, np.ndarray]
+    model: str,
+    zenith: np.ndarray,
+    day_angle: np.ndarray,
+    drivers: Mapping[str, np.ndarray],
+    times=None,
 ) -> HorizontalShortwave:
     """Shortwave on the horizontal, as ``[model] incoming_radiation`` chooses.
 
@@ -67,15 +109,23 @@ def horizontal_shortwave(
         ``"measured"`` (the logged global horizontal, with the logged direct-normal and
         diffuse when present), ``"model1"`` (:func:`invphys.models.solar.irradiance_model1`:
         needs ``pressure``, ``air_temperature``, ``relative_humidity``) or ``"model2"``
-        (:func:`invphys.models.solar.irradiance_model2`).
+        (:func:`invphys.models.solar.irradiance_model2`), or ``"erbs"`` / ``"dirint"``: the
+        logged global horizontal split into direct-normal and diffuse by
+        :func:`pvlib.irradiance.erbs` (Erbs et al. 1982, the clearness index alone) or
+        :func:`pvlib.irradiance.dirint` (Perez et al. 1992: clearness, its change between
+        steps and the pressure).
     zenith, day_angle
         Solar zenith and day angle. [rad]
     drivers
         The logged drivers in SI units (``shortwave_down`` [W m⁻²], ``air_temperature`` [K],
         ``relative_humidity`` [1], ``pressure`` [Pa], ...).
+    times
+        The steps' times (``DatetimeIndex``; ``"dirint"`` only).
     """
     if model not in INCOMING_RADIATION_MODELS:
         raise ValueError(f"model must be one of {INCOMING_RADIATION_MODELS}; got {model!r}")
+    if model in DECOMPOSITION_MODELS:
+        return _decomposed(model, zenith, day_angle, drivers, times)
     if model == "measured":
         return HorizontalShortwave(
             drivers["shortwave_down"],
