@@ -262,8 +262,12 @@ def _matte_start(y, normals, to_sun, dni, dhi, illum, sky):
     white = (e_sun[..., None] * np.asarray(illum) + e_sky[..., None] * np.asarray(sky)) / np.pi
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(white > 1e-12, y / white, np.nan)
-        start = np.nanmedian(ratio, axis=1) if np.isfinite(ratio).any() else ratio[:, 0]
-    return np.clip(np.nan_to_num(start, nan=0.3), 0.01, 0.99)
+    ratio = np.where(np.isfinite(ratio), ratio, np.inf)  # inf sorts last: a median of finites
+    k = np.isfinite(ratio).sum(axis=1)
+    srt = np.sort(ratio, axis=1)
+    mid = np.take_along_axis(srt, np.maximum(k - 1, 0)[:, None, :] // 2, axis=1)[:, 0]
+    start = np.where(k > 0, mid, 0.3)
+    return np.clip(start, 0.01, 0.99)
 
 
 def _starts(params, names, start_rho, sel):
