@@ -232,6 +232,24 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_body_colour(sub) -> None:
+    """The ``body-colour`` subcommand."""
+    bcol = sub.add_parser(
+        "body-colour",
+        help="body colour of each labelled region of a colour stack (SVD, eqs. 22-23)",
+        description=(
+            'For the run file\'s colour stack ([[sensors]] kind = "rgb" with video and '
+            "labels), the normalised body colour C_b of each labelled region by the plain "
+            "and the robust uncentred SVD of its pixels, with the sigma2/sigma1 and "
+            "sigma3/sigma1 checks; written to OUT/body_colour.csv and OUT/body_colour.md."
+        ),
+    )
+    bcol.add_argument("run", metavar="RUN.toml", help="the run file (with a colour stack)")
+    bcol.add_argument("--out", help="output folder (default: the run file's [output] dir)")
+    bcol.add_argument("--quiet", action="store_true", help="print nothing on success")
+    bcol.set_defaults(func=_cmd_body_colour)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``invphys`` command (``--help`` on every subcommand)."""
     from ._version import __version__
@@ -370,20 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     fpx.add_argument("--quiet", action="store_true", help="print nothing on success")
     fpx.set_defaults(func=_cmd_fit_pixels)
 
-    bcol = sub.add_parser(
-        "body-colour",
-        help="body colour of each labelled region of a colour stack (SVD, eqs. 22-23)",
-        description=(
-            'For the run file\'s colour stack ([[sensors]] kind = "rgb" with video and '
-            "labels), the normalised body colour C_b of each labelled region by the plain "
-            "and the robust uncentred SVD of its pixels, with the sigma2/sigma1 and "
-            "sigma3/sigma1 checks; written to OUT/body_colour.csv and OUT/body_colour.md."
-        ),
-    )
-    bcol.add_argument("run", metavar="RUN.toml", help="the run file (with a colour stack)")
-    bcol.add_argument("--out", help="output folder (default: the run file's [output] dir)")
-    bcol.add_argument("--quiet", action="store_true", help="print nothing on success")
-    bcol.set_defaults(func=_cmd_body_colour)
+    _add_body_colour(sub)
 
     report = sub.add_parser(
         "report",

@@ -388,7 +388,7 @@ def fit_colour_pixels(
     y, n_sat, n_dark = _usable(obs, saturated, dark_level)
     sel = np.ones(npix, bool) if mask is None else np.asarray(mask, bool).reshape(-1)
     if sel.shape != (npix,):
-        raise ValueError(f"mask has shape {np.shape(mask)}; expected ({ny}, {nx})")
+        raise ValueError(f"mask has shape {np.shape(np.asarray(mask))}; expected ({ny}, {nx})")
     to_sun_j = jnp.asarray(to_sun, float)
     dni, dhi = np.asarray(direct_normal, float), np.asarray(diffuse, float)
     residual = _pixel_residual(brdf, variant, illum, sky)

@@ -84,7 +84,8 @@ def _decomposed(model, zenith, day_angle, drivers, times) -> HorizontalShortwave
                 pd.Series(ghi, index=idx),
                 pd.Series(zen_deg, index=idx),
                 idx,
-                pressure=101325.0 if p is None else pd.Series(np.asarray(p, float), index=idx),
+                # pvlib documents a float; a series of the steps' pressures is accepted too
+                pressure=101325.0 if p is None else pd.Series(np.asarray(p, float), index=idx),  # pyright: ignore[reportArgumentType]
             ),
             dtype=float,
         )
