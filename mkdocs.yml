@@ -60,6 +60,7 @@ nav:
       - notebooks/calibration_script.ipynb
       - notebooks/fusion.ipynb
       - notebooks/visible_body_colour_and_ward.ipynb
+      - notebooks/colour_maps_from_images.ipynb
   - API guide:
       - Overview: api.md
       - Radiation and solar: api/radiation_solar.md
