@@ -152,3 +152,13 @@ def test_erbs_and_dirint_split_a_logged_global_shortwave(scene):
         measured = run.bridged_drivers()["shortwave_direct_normal"][a:b]
         rel = np.median(np.abs(inp["direct_normal"][day] - measured[day]) / measured[day])
         assert rel < 0.25, (model, rel)
+
+
+def test_check_describes_the_stack_and_fit_points_to_fit_pixels(scene, capsys):
+    d, _ = scene
+    assert cli.main(["check", str(d / "run.toml"), "--out", str(d / "chk")]) == 0
+    out = capsys.readouterr().out
+    assert "colour stack:" in out and "2 labelled regions" in out and "colour model: ward" in out
+    assert cli.main(["fit", str(d / "run.toml"), "--out", str(d / "fit"), "--no-mcmc"]) == 2
+    assert "invphys fit-pixels" in capsys.readouterr().err
+    assert not (d / "fit").exists()

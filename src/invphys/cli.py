@@ -55,6 +55,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from .workflow import fit_run
 
     run = _load(args.run)
+    if not run.sensors and not run.rgb_sensors and (run.videos or run.colour_videos):
+        raise UsageError(
+            f"{run.path}: [[sensors]]: the run has only image stacks; fit them with "
+            "`invphys fit-pixels` (and `invphys body-colour` for a colour stack's regions)"
+        )
     out = args.out or run.output.dir
     mcmc = False if args.no_mcmc else None
     outcome = fit_run(
@@ -100,6 +105,11 @@ def _cmd_fit_pixels(args: argparse.Namespace) -> int:
 
     check_output_folder(out, run)
     if run.colour_videos and not run.videos:
+        if args.tiles or args.dtype != "float64":
+            raise UsageError(
+                f"{run.path}: --tiles and --dtype are for thermal videos; a colour stack is "
+                "fitted in one process in float64"
+            )
         return _fit_colour_pixels(run, out, args)
     try:
         if args.tiles:

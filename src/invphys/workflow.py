@@ -398,9 +398,11 @@ def describe_run(run, out: str | Path | None = None, *, mcmc: bool | None = None
         f"segments: {len(run.segments)} (longest {run.longest_segment[1] - run.longest_segment[0]}"
         " steps, the one fitted)",
     ]
-    if run.videos:
-        lines += _describe_video(run)
-        if not run.sensors:  # a video-only run: `invphys fit-pixels` is its command
+    if run.colour_videos:
+        lines += _describe_colour(run)
+    if run.videos or run.colour_videos:
+        lines += _describe_video(run) if run.videos else []
+        if not run.sensors and not run.rgb_sensors:  # `invphys fit-pixels` is its command
             lines += _warning_lines(list(run.warnings))
             lines.append(f"maps would go to {out / 'maps.nc'}")
             return "\n".join(lines)
@@ -430,6 +432,25 @@ def describe_run(run, out: str | Path | None = None, *, mcmc: bool | None = None
     lines += _warning_lines(list(run.warnings))
     lines.append(f"results would go to {out}")
     return "\n".join(lines)
+
+
+def _describe_colour(run) -> list[str]:
+    """``invphys check``'s lines on a run's colour stack (read, geometry and irradiance built)."""
+    from .build import colour_run_inputs
+
+    inp = colour_run_inputs(run)
+    n, ny, nx, _ = inp["observation"].shape
+    cs = inp["sensor"]
+    n_sat = int(np.asarray(inp["saturated"]).any(axis=0).sum())
+    regions = "no labels" if inp["labels"] is None else (
+        f"{len(np.unique(inp['labels'][inp['labels'] > 0]))} labelled regions"
+    )  # fmt: skip
+    return [
+        f"colour stack: {cs.path} ({n} frames of {ny} × {nx} pixels in the window, "
+        f"{cs.encoding}); {n_sat} pixels with saturated frames; {regions}",
+        f"colour model: {cs.brdf}; free parameters per pixel: "
+        + ", ".join(k for k, p in inp["params"].items() if not p.fixed),
+    ]
 
 
 def _describe_video(run) -> list[str]:
