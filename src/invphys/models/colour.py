@@ -529,9 +529,7 @@ def body_colour_regions(
     P = np.asarray(pixels, dtype=float)
     lab = np.asarray(labels)
     if P.ndim != 2 or P.shape[1] != 3 or lab.shape != (P.shape[0],):
-        raise ValueError(
-            f"pixels must be (m, 3) and labels (m,); got {P.shape} and {lab.shape}"
-        )
+        raise ValueError(f"pixels must be (m, 3) and labels (m,); got {P.shape} and {lab.shape}")
     if lab.dtype.kind not in "iu":
         raise ValueError(f"labels must be integers; got dtype {lab.dtype}")
     sat = None if saturated is None else np.asarray(saturated, bool)
