@@ -154,6 +154,7 @@ def test_saturated_and_dark_pixels_are_reported(fitted):
     assert ds.attrs["brdf"] == "ward"
 
 
+@pytest.mark.slow
 def test_lambert_and_phong_brdfs_recover_their_parameters():
     rng = np.random.default_rng(5)
     geo, _ = _scene(ny=4, nx=8, n=20)
