@@ -9,6 +9,10 @@ from ._chain import ChainFileError as ChainFileError
 from ._chain import ChainStore as ChainStore
 from ._chain import Checkpoint as Checkpoint
 from ._chain import MemoryChain as MemoryChain
+from ._colour import ColourMaps as ColourMaps
+from ._colour import RegionFit as RegionFit
+from ._colour import fit_colour_pixels as fit_colour_pixels
+from ._colour import fit_colour_regions as fit_colour_regions
 from ._diagnostics import Diagnostics as Diagnostics
 from ._diagnostics import diagnose as diagnose
 from ._fusion import FusionReport as FusionReport
@@ -49,6 +53,10 @@ __all__ = [
     "BatchResult",
     "BatchStatus",
     "ChainFileError",
+    "ColourMaps",
+    "RegionFit",
+    "fit_colour_pixels",
+    "fit_colour_regions",
     "ChainStore",
     "Checkpoint",
     "MemoryChain",

@@ -25,6 +25,8 @@ from ._atomic import atomic_write_text as atomic_write_text
 from ._bsrn import BSRN_COLUMNS as BSRN_COLUMNS
 from ._bsrn import read_bsrn as read_bsrn
 from ._chain import ChainFile as ChainFile
+from ._colour import ColourStack as ColourStack
+from ._colour import read_colour_stack as read_colour_stack
 from ._flux import FLUX_VARIABLES as FLUX_VARIABLES
 from ._flux import read_flux_log as read_flux_log
 from ._logs import ColumnRequest as ColumnRequest
@@ -67,6 +69,8 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_video_time",
+    "ColourStack",
+    "read_colour_stack",
     "check_range",
     "convert",
     "file_sha256",
