@@ -109,3 +109,28 @@ def test_bad_stacks_name_the_file(tmp_path, frames):
     np.savez(tmp_path / "ok.npz", observation=frames, time=ISO)
     with pytest.raises(InputError, match="white_level"):  # 8-bit full scale 255 < black
         read_colour_stack(tmp_path / "ok.npz", black_level=300.0)
+
+
+def test_16_bit_png_is_read_at_full_depth(tmp_path):
+    """A 16-bit RGB(A) PNG (written by pypng) reads as the same uint16 frames as a TIFF."""
+    import png
+
+    rng = np.random.default_rng(3)
+    raw = rng.integers(0, 65536, size=(2, 3, 4, 3), dtype=np.uint16)
+    pngs, tiffs = tmp_path / "png", tmp_path / "tif"
+    pngs.mkdir()
+    tiffs.mkdir()
+    for i, fr in enumerate(raw):
+        rgba = np.concatenate([fr, np.full(fr.shape[:2] + (1,), 65535, np.uint16)], axis=-1)
+        writer = png.Writer(width=4, height=3, bitdepth=16, greyscale=False, alpha=i == 1)
+        with open(pngs / f"{i}.png", "wb") as fh:
+            writer.write(fh, (rgba if i == 1 else fr).reshape(3, -1).tolist())
+        tifffile.imwrite(tiffs / f"{i}.tif", fr, photometric="rgb")
+    for folder, ext in ((pngs, "png"), (tiffs, "tif")):
+        pd.DataFrame({"file": [f"0.{ext}", f"1.{ext}"], "time": ISO[:2]}).to_csv(
+            folder / "times.csv", index=False
+        )
+    a, b = read_colour_stack(pngs), read_colour_stack(tiffs)
+    assert a.raw_dtype == b.raw_dtype == "uint16"
+    np.testing.assert_array_equal(a.values, b.values)
+    np.testing.assert_allclose(a.values[0, 1, 2], raw[0, 1, 2] / 65535.0)

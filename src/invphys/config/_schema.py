@@ -1203,7 +1203,7 @@ class ColourVideoSensorSpec:
     video: str = key(
         "str",
         "the stack, relative to the run file: `.nc`/`.npz`/`.h5` with `observation` (time, y, "
-        "x, channel) and `time`, or a folder of PNG (8-bit) / TIFF (8/16-bit, float) frames in "
+        "x, channel) and `time`, or a folder of PNG (8/16-bit) / TIFF (8/16-bit, float) frames in "
         "name order; its frames' times must equal the run's model steps",
     )
     times: str | None = key(

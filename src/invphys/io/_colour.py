@@ -139,22 +139,34 @@ def _read_image(path: Path) -> np.ndarray:
         from PIL import Image  # noqa: PLC0415
 
         if _png_bit_depth(path) == 16:
-            raise _err(
-                path,
-                "16-bit colour PNG",
-                expected="8-bit PNG, or 16-bit frames as TIFF (Pillow reads 16-bit colour "
-                "PNG as 8-bit)",
-            )
+            return _rgb_only(path, _read_png16(path))
         try:
             with Image.open(path) as im:
                 a = np.asarray(im.convert("RGB") if im.mode in ("P", "RGBA", "L") else im)
         except Exception as e:  # noqa: BLE001
             raise _err(path, "", expected="a PNG image", found=f"{type(e).__name__}: {e}") from None
+    return _rgb_only(path, a)
+
+
+def _rgb_only(path: Path, a: np.ndarray) -> np.ndarray:
     if a.ndim == 3 and a.shape[-1] == 4:
         a = a[..., :3]
     if a.ndim != 3 or a.shape[-1] != 3:
         raise _err(path, "", expected="an RGB image (y, x, 3)", found=f"shape {a.shape}")
     return a
+
+
+def _read_png16(path: Path) -> np.ndarray:
+    """A 16-bit PNG at full depth, by pypng (Pillow reads 16-bit colour PNG as 8-bit)."""
+    import png  # noqa: PLC0415
+
+    try:
+        with open(path, "rb") as fh:
+            width, height, rows, info = png.Reader(file=fh).asDirect()
+            a = np.vstack([np.asarray(r, dtype=np.uint16) for r in rows])
+    except Exception as e:  # noqa: BLE001 - pypng raises its own FormatError and others
+        raise _err(path, "", expected="a PNG image", found=f"{type(e).__name__}: {e}") from None
+    return a.reshape(height, width, int(info["planes"]))
 
 
 def _exif_time(path: Path):
@@ -255,7 +267,7 @@ def read_colour_stack(
     path
         ``.nc`` (variable ``observation`` with dimensions ``(time, y, x, channel)``, a CF
         ``time`` coordinate), ``.npz``/``.h5`` (``observation`` and ``time``: ISO-8601 with
-        an offset, or datetime64 = UTC), or a folder of PNG (8-bit) / TIFF (8/16-bit, float)
+        an offset, or datetime64 = UTC), or a folder of PNG (8/16-bit) / TIFF (8/16-bit, float)
         frames in name order, each frame's time from the sidecar CSV (``times``; default
         ``FOLDER/times.csv``, columns ``file, time``) or the EXIF DateTimeOriginal with
         OffsetTimeOriginal.
