@@ -190,6 +190,11 @@ def _sigma_points(m, P, alpha, beta, kappa):
     return pts, wm, wc
 
 
+def _jacobian_and_value(fn, x, k):
+    """(∂fn/∂x, fn(x)) in one forward-mode pass."""
+    return jax.jacfwd(lambda xx: (fn(xx, k), fn(xx, k)), has_aux=True)(x)
+
+
 def _update(m, P, y, yhat, H_cross, S_model, r, mask, joseph_H):
     """The measurement update on the observed entries; returns (m⁺, P⁺, v, S, ll).
 
@@ -295,13 +300,12 @@ def kalman_filter(
         m, P = carry
         k, yk, mk, rk, gk = inp
         P = P + jnp.diag(gk)
-        F = jax.jacfwd(transition)(m, k)
+        F, fm = _jacobian_and_value(transition, m, k)
         Q = jnp.diag(process_noise_covariance(q, jnp.diagonal(F), dt))
         if method == "ekf":
-            m_pred = transition(m, k)
+            m_pred = fm
             P_pred = _sym(F @ P @ F.T + Q)
-            yhat = observe(m_pred, k)
-            H = jax.jacfwd(observe)(m_pred, k)
+            H, yhat = _jacobian_and_value(observe, m_pred, k)
             upd = _update(m_pred, P_pred, yk, yhat, P_pred @ H.T, H @ P_pred @ H.T, rk, mk, H)
         else:
             pts, wm, wc = _sigma_points(m, P, *ukf)

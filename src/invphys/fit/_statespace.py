@@ -1,0 +1,358 @@
+r"""Grey-box state-space inference: the Kalman-filter likelihood, its best fit and Laplace.
+
+A :class:`StateSpaceProblem` joins a state-space model (a function of the parameter values
+returning the transition, the observation function, the initial mean and each state's
+process-noise intensity: :func:`invphys.scene.state_space` for a scene) with the sensors'
+observations and white measurement noise ``sigma_<sensor>``. Its likelihood is the
+extended (or unscented) Kalman filter's prediction-error decomposition
+(:func:`~invphys.fit._kalman.kalman_filter`).
+
+:func:`fit_state_space` minimises the **full** negative log-posterior,
+Σ_k ½(log|2πS_k| + v_kᵀS_k⁻¹v_k) − log prior, by BFGS (optimistix) in the unconstrained
+space (least squares on the standardised innovations alone would leave out the
+log-determinant, and the process noise would grow without bound). Its Laplace covariance
+is the inverse Hessian over **every** free parameter jointly (the physical ones, the
+process-noise intensities and the measurement σ's); 90 % intervals map z ± 1.645 sd_z
+through each parameter's monotone transform (so a positive parameter keeps a positive
+interval).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from ._kalman import FilterResult, SmootherResult, kalman_filter, rts_smoother
+from ._params import LogNormal, Param, ParamSpace
+from ._problem import Observation
+
+__all__ = [
+    "PROCESS_NOISE_PRIOR",
+    "StateSpaceFit",
+    "StateSpaceProblem",
+    "fit_state_space",
+    "hessian",
+]
+
+#: The default prior of every process-noise intensity: log-normal with median
+#: 3·10⁻³ K s^-½ (a random walk of 0.9 K per day; 0.07 K stationary sd for a 20-min surface
+#: layer) and a factor e² either way at one sd. [K s^-½]
+PROCESS_NOISE_PRIOR = LogNormal(math.log(3e-3), 2.0)
+_Z90 = 1.6448536269514722
+
+
+class StateSpaceProblem:
+    """A state-space model, the sensors' observations, white measurement noise (module doc).
+
+    Parameters
+    ----------
+    state_space
+        ``state_space(values)`` → an object with ``transition(x, k)``, ``observe(x, k)``
+        (every sensor's reading, in the order of ``observations``), ``initial_mean``,
+        ``intensity`` (per state, K s^-½) and ``interior_index``
+        (:class:`invphys.scene.ThermalStateSpace`).
+    params
+        Physical parameters and the process-noise intensities, ``{name: Param}``.
+    observations
+        One :class:`~invphys.fit.Observation` per sensor, on the model's steps; their
+        ``noise`` must be ``"white"`` (AR(1) errors and process noise cannot be told apart
+        on one series).
+    time_step
+        Δt. [s]
+    gaps
+        Per step, the time missing before it (a restart after a driver gap; 0 elsewhere):
+        the filtered covariance grows by q² × gap first (each state a random walk over the
+        gap). Default none. [s]
+    initial_state_sd
+        Standard deviation of the conduction state before step 0 (0: known exactly). [K]
+    method
+        ``"ekf"`` or ``"ukf"``.
+    noise_priors
+        Optional ``{sigma_<sensor>: Param}`` overriding the default σ specs.
+    scales
+        Per sensor a data-based σ scale (the prior's median). [the sensor's unit]
+    """
+
+    def __init__(
+        self,
+        state_space: Callable[[Mapping[str, Any]], Any],
+        params: Mapping[str, Param],
+        observations: list[Observation],
+        time_step: float,
+        *,
+        gaps: np.ndarray | None = None,
+        initial_state_sd: float = 0.0,
+        method: str = "ekf",
+        noise_priors: Mapping[str, Param] | None = None,
+        scales: Mapping[str, float] | None = None,
+    ):
+        if not observations:
+            raise ValueError("a problem needs at least one observation")
+        ar1 = [o.name for o in observations if o.noise != "white"]
+        if ar1:
+            raise ValueError(
+                f"process noise with AR(1) measurement noise on {', '.join(ar1)}: the two "
+                'cannot be told apart on one series; set [sensors.noise] model = "white"'
+            )
+        if method not in ("ekf", "ukf"):
+            raise ValueError(f"method must be 'ekf' or 'ukf'; got {method!r}")
+        lengths = {o.values.shape[0] for o in observations}
+        if len(lengths) != 1:
+            raise ValueError(f"observations have different lengths: {sorted(lengths)}")
+        self.state_space = state_space
+        self.observations = list(observations)
+        self.time_step = float(time_step)
+        self.method = method
+        self.initial_state_sd = float(initial_state_sd)
+        n = lengths.pop()
+        self.gaps = np.zeros(n) if gaps is None else np.asarray(gaps, dtype=float)
+        self.y = np.stack([o.values for o in observations], axis=1)
+        self.mask = np.stack([np.asarray(o.mask, bool) for o in observations], axis=1)
+        self.physical_params = dict(params)
+        scales = dict(scales or {})
+        noise: dict[str, Param] = {}
+        for o in observations:
+            s0 = o.sigma if o.sigma is not None else max(scales.get(o.name, 1.0), 1e-12)
+            noise[f"sigma_{o.name}"] = Param(
+                s0, prior=LogNormal(math.log(s0), 2.0), fixed=o.sigma is not None, unit=o.unit
+            )
+        noise.update(noise_priors or {})
+        self.noise_params = noise
+        self.params = {**self.physical_params, **noise}
+
+    @property
+    def n_data(self) -> int:
+        """Number of observed values."""
+        return int(self.mask.sum())
+
+    def filter(self, values: Mapping[str, Any]) -> FilterResult:
+        """The Kalman filter's run at ``values`` (:class:`~invphys.fit._kalman.FilterResult`)."""
+        ss = self.state_space(values)
+        m0 = jnp.asarray(ss.initial_mean, dtype=float)
+        nx = m0.shape[0]
+        sd0 = jnp.zeros((nx,)).at[1:].set(self.initial_state_sd)
+        q = jnp.asarray(ss.intensity, dtype=float)
+        r = jnp.stack([values[f"sigma_{o.name}"] ** 2 for o in self.observations])
+        inflation = jnp.asarray(self.gaps)[:, None] * (q * q)[None, :]
+        return kalman_filter(
+            ss.transition,
+            ss.observe,
+            m0,
+            jnp.diag(sd0 * sd0),
+            q,
+            r,
+            jnp.asarray(self.y),
+            jnp.asarray(self.mask),
+            self.time_step,
+            inflation=inflation,
+            method=self.method,
+        )
+
+    def log_likelihood(self, values: Mapping[str, Any]) -> jax.Array:
+        """The filter's log-likelihood (−inf where it is not finite)."""
+        ll = self.filter(values).log_likelihood
+        return jnp.where(jnp.isfinite(ll), ll, -jnp.inf)
+
+    def smooth(self, values: Mapping[str, Any]) -> tuple[FilterResult, SmootherResult]:
+        """The filter's run and its RTS smoothing at ``values``."""
+        f = self.filter(values)
+        return f, rts_smoother(f)
+
+    def interior_index(self, values: Mapping[str, Any]) -> int:
+        """The index of the state reported as the interior temperature."""
+        return int(self.state_space(values).interior_index)
+
+
+@dataclasses.dataclass(frozen=True)
+class StateSpaceFit:
+    """Result of :func:`fit_state_space`. Immutable; nothing in it prints.
+
+    Attributes
+    ----------
+    values
+        Best-fit (MAP) value of every parameter by name. [unit]
+    stderr
+        Laplace standard deviation (delta method through the transform); NaN for fixed
+        parameters or where the Hessian is not positive definite. [unit]
+    interval90
+        90 % interval, x(z ± 1.645 sd_z), by name. [unit]
+    free
+        The free parameters, in the order of ``covariance``.
+    covariance
+        Laplace covariance of the free parameters in their own units (NaN when the
+        Hessian is not positive definite).
+    log_likelihood
+        The filter's log-likelihood at the best fit (the EKF/UKF approximation).
+    log_posterior
+        Log-likelihood plus log prior there.
+    converged
+        Whether BFGS met its tolerance within ``max_steps``.
+    hessian_ok
+        Whether the Hessian of the negative log-posterior was positive definite over every
+        free parameter; when not, the parameters at a bound and those loading on its
+        flattest directions get NaN and the others the inverse of their sub-block.
+    n_steps
+        BFGS steps taken.
+    unconstrained
+        The optimum in the unconstrained space.
+    n_data
+        Observed values.
+    """
+
+    values: Mapping[str, float]
+    stderr: Mapping[str, float]
+    interval90: Mapping[str, tuple[float, float]]
+    free: tuple[str, ...]
+    covariance: np.ndarray
+    log_likelihood: float
+    log_posterior: float
+    converged: bool
+    hessian_ok: bool
+    n_steps: int
+    unconstrained: np.ndarray
+    n_data: int
+
+    @property
+    def aic(self) -> float:
+        """−2 log L + 2 × free parameters."""
+        return -2.0 * self.log_likelihood + 2.0 * len(self.free)
+
+
+def _negative_log_posterior(problem: StateSpaceProblem, space: ParamSpace):
+    def nlp(z, args=None):
+        del args
+        values = space.to_values(z)
+        out = -(problem.log_likelihood(values) + space.log_prior(values))
+        return jnp.where(jnp.isfinite(out), out, 1e30)
+
+    return nlp
+
+
+def fit_state_space(
+    problem: StateSpaceProblem,
+    *,
+    max_steps: int = 400,
+    rtol: float = 1e-8,
+    atol: float = 1e-8,
+    start: Mapping[str, float] | None = None,
+) -> StateSpaceFit:
+    """Best fit (BFGS on the full negative log-posterior) and joint Laplace (module doc).
+
+    Parameters
+    ----------
+    problem
+        The :class:`StateSpaceProblem`.
+    max_steps, rtol, atol
+        BFGS's step limit and tolerances (optimistix; on the unconstrained vector and the
+        objective).
+    start
+        Starting values (default the ``Param`` values).
+
+    Returns
+    -------
+    :class:`StateSpaceFit`.
+    """
+    space = ParamSpace(problem.params)
+    nlp = _negative_log_posterior(problem, space)
+    z0 = space.z0 if start is None else space.to_unconstrained({**_initial(space), **start})
+    solver = optx.BFGS(rtol=rtol, atol=atol)
+    # Forward mode: a few parameters through a long scan of nested Jacobians, where it
+    # is about 3× faster than reverse mode (docs/validation.md).
+    opts = {"autodiff_mode": "fwd"}
+    sol = jax.jit(
+        lambda z: optx.minimise(nlp, solver, z, max_steps=max_steps, throw=False, options=opts)
+    )(z0)
+    z = np.asarray(sol.value)
+    return _laplace(problem, space, z, hessian(nlp, z), sol)
+
+
+def hessian(fn: Callable, z: np.ndarray, step: float = 1e-4) -> np.ndarray:
+    """Hessian of a scalar ``fn`` at ``z``: central differences of its forward-mode gradient.
+
+    Parameters
+    ----------
+    fn
+        ``fn(z) -> scalar``, JAX-traceable.
+    z
+        The point (n,).
+    step
+        The difference step in each coordinate (z is unconstrained, of order 1).
+
+    Returns
+    -------
+    The symmetrised (n, n) Hessian. Second-order accurate (error ~ step² × the fourth
+    derivative); compiling the gradient once costs far less than a nested Jacobian of
+    the filter's scan.
+    """
+    grad = jax.jit(jax.jacfwd(fn))
+    z = np.asarray(z, dtype=float)
+    n = z.shape[0]
+    cols = []
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = step
+        cols.append((np.asarray(grad(z + e)) - np.asarray(grad(z - e))) / (2.0 * step))
+    h = np.stack(cols, axis=1)
+    return 0.5 * (h + h.T)
+
+
+def _initial(space: ParamSpace) -> dict[str, float]:
+    return {n: float(space.params[n].value) for n in space.free}
+
+
+def _laplace(problem, space: ParamSpace, z, hess, sol) -> StateSpaceFit:
+    """Joint Laplace over the free parameters; those at a bound (or on a direction the
+    Hessian does not constrain) get NaN and the rest the inverse of their sub-block."""
+    hess = 0.5 * (hess + hess.T)
+    values = {k: float(v) for k, v in space.to_values(jnp.asarray(z)).items()}
+    at_bound = space.at_bound(values)
+    keep = np.array([not at_bound[n] for n in space.free]) & np.all(np.isfinite(hess), axis=1)
+    cov_z = np.full(hess.shape, np.nan)
+    ok = False
+    while keep.any():
+        sub = hess[np.ix_(keep, keep)]
+        w, v = np.linalg.eigh(sub)
+        if w.min() > 1e-10 * max(w.max(), 1e-300):
+            cov_z[np.ix_(keep, keep)] = (v / w) @ v.T
+            ok = bool(keep.all())
+            break
+        # drop the parameter that loads most on the flattest direction
+        idx = np.flatnonzero(keep)
+        keep[idx[int(np.argmax(np.abs(v[:, 0])))]] = False
+    sd_z = np.sqrt(np.diag(cov_z))
+    jac = np.asarray(jax.jacfwd(lambda zz: space.free_vector(space.to_values(zz)))(z))
+    cov = jac @ np.where(np.isfinite(cov_z), cov_z, 0.0) @ jac.T
+    cov[~np.isfinite(cov_z)] = np.nan
+    stderr = {n: math.nan for n in space.names}
+    interval = {n: (math.nan, math.nan) for n in space.names}
+    for i, n in enumerate(space.free):
+        if not keep[i]:
+            continue
+        p = space.params[n]
+        stderr[n] = float(np.sqrt(cov[i, i]))
+        lo = float(p.from_unconstrained(z[i] - _Z90 * sd_z[i]))
+        hi = float(p.from_unconstrained(z[i] + _Z90 * sd_z[i]))
+        interval[n] = (lo, hi)
+    ll = float(problem.log_likelihood(values))
+    converged = bool(sol.result == optx.RESULTS.successful)
+    return StateSpaceFit(
+        values=values,
+        stderr=stderr,
+        interval90=interval,
+        free=space.free,
+        covariance=cov,
+        log_likelihood=ll,
+        log_posterior=ll + float(space.log_prior(values)),
+        converged=converged,
+        hessian_ok=ok,
+        n_steps=int(sol.stats["num_steps"]),
+        unconstrained=z,
+        n_data=problem.n_data,
+    )
