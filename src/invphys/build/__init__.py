@@ -12,6 +12,7 @@ from ._data import load_data as load_data
 from ._pixels import fit_run_pixels as fit_run_pixels
 from ._pixels import run_pixel_inputs as run_pixel_inputs
 from ._problem import build_problem as build_problem
+from ._problem import build_state_space_problem as build_state_space_problem
 from ._problem import thermal_model as thermal_model
 from ._run import Run as Run
 from ._run import load_run as load_run
@@ -23,6 +24,7 @@ __all__ = [
     "Run",
     "RunData",
     "build_problem",
+    "build_state_space_problem",
     "fit_run_pixels",
     "load_data",
     "load_run",

@@ -19,6 +19,7 @@ from ..config._parameters import RGB_PARAMS
 from ..fit._params import Param
 from ..fit._problem import Observation as FitObservation
 from ..fit._problem import Problem
+from ..fit._statespace import StateSpaceProblem
 from ..internal._errors import RunFileError
 from ..models import solar
 from ..models.reflectance import sun_direction, surface_normal
@@ -32,7 +33,7 @@ from ..scene._drivers import (
 if TYPE_CHECKING:
     from ._run import Run
 
-__all__ = ["build_problem", "thermal_model"]
+__all__ = ["build_problem", "build_state_space_problem", "thermal_model"]
 
 
 def build_problem(run: Run) -> Problem:
@@ -58,19 +59,7 @@ def build_problem(run: Run) -> Problem:
     Parameter names: bare for one surface, ``surface.parameter`` for several.
     """
     a, b = run.longest_segment
-    drv = {k: v[a:b] for k, v in run.bridged_drivers().items()}
-    pos = solar.solar_position(
-        run.time[a:b], run.site.latitude, run.site.longitude, run.model.solar_position
-    )
-    zen = np.asarray(pos["zenith"], dtype=float)
-    az = np.asarray(pos["azimuth"], dtype=float)
-    sw = horizontal_shortwave(run.model.incoming_radiation, zen, pos["day_angle"], drv)
-    lw = sky_longwave(run.model.sky_longwave, drv)
-    planes = {s.name: plane_irradiance(zen, az, s.tilt, s.azimuth, sw, lw) for s in run.surfaces}
-    cos_zen = {s.name: np.cos(zen) if s.albedo_model == "zenith" else None for s in run.surfaces}
-    scene = _scene(run, {n: _drivers(run, p, drv, cos_zen[n]) for n, p in planes.items()})
-    params = run.params_by_name()
-    observations = _observations(run, a, b)
+    scene, params, observations, (zen, az, sw) = _scene_on(run, slice(a, b))
     noise_priors = {k: p for sen in run.sensors for k, p in sen.params.items()}
     if run.rgb_sensors:
         scene, params, observations = _add_rgb(
@@ -79,6 +68,23 @@ def build_problem(run: Run) -> Problem:
     return Problem(
         scene.predict, params, observations, noise_priors=noise_priors or None, scene=scene
     )
+
+
+def _scene_on(run: Run, sel):
+    """The scene, the surface parameters, the observations on the steps ``sel`` (a slice
+    or an index array) and the sun's ``(zenith, azimuth, horizontal shortwave)`` there."""
+    drv = {k: v[sel] for k, v in run.bridged_drivers().items()}
+    pos = solar.solar_position(
+        run.time[sel], run.site.latitude, run.site.longitude, run.model.solar_position
+    )
+    zen = np.asarray(pos["zenith"], dtype=float)
+    az = np.asarray(pos["azimuth"], dtype=float)
+    sw = horizontal_shortwave(run.model.incoming_radiation, zen, pos["day_angle"], drv)
+    lw = sky_longwave(run.model.sky_longwave, drv)
+    planes = {s.name: plane_irradiance(zen, az, s.tilt, s.azimuth, sw, lw) for s in run.surfaces}
+    cos_zen = {s.name: np.cos(zen) if s.albedo_model == "zenith" else None for s in run.surfaces}
+    scene = _scene(run, {n: _drivers(run, p, drv, cos_zen[n]) for n, p in planes.items()})
+    return scene, run.params_by_name(), _observations(run, sel), (zen, az, sw)
 
 
 def thermal_model(run: Run, albedo_model: str = "constant") -> ThermalModel:
@@ -166,16 +172,16 @@ def _sensor_model(sen, albedo_model: str = "constant"):
     return sc.BandRadianceSensor(**common, **kw)
 
 
-def _observations(run: Run, a: int, b: int) -> list[FitObservation]:
-    """The log sensors' series on the segment, with their noise models."""
+def _observations(run: Run, sel) -> list[FitObservation]:
+    """The log sensors' series on the steps ``sel``, with their noise models."""
     out = []
     for sen in run.sensors:
         o = run.observations[sen.name]
         out.append(
             FitObservation(
                 sen.name,
-                np.asarray(o.values[a:b]),
-                np.asarray(o.mask[a:b]),
+                np.asarray(o.values[sel]),
+                np.asarray(o.mask[sel]),
                 unit=o.unit,
                 noise=sen.noise,
                 sigma=sen.sigma,
@@ -237,3 +243,61 @@ def _add_rgb(run: Run, scene, params, observations, seg, zen, az, sw):
                 )
             )
     return sc.LinkedScene(scene.surfaces, tuple(sensors)), params, observations
+
+
+def build_state_space_problem(run: Run) -> StateSpaceProblem:
+    """The grey-box state-space problem of a run with ``[model] process_noise = true``.
+
+    Every segment of ``run.segments`` is used, one after another: each starts from the
+    previous one's filtered state, its covariance grown over the gap as a random walk of
+    each state's intensity (``gaps``). The scene is built on the concatenated steps
+    (:func:`build_problem`'s pieces); the state-space form is
+    :func:`invphys.scene.state_space`; each sensor's noise must be white.
+
+    Raises
+    ------
+    RunFileError
+        A sensor with AR(1) noise (the two cannot be told apart on one series), or an rgb
+        sensor (not supported in this mode).
+    """
+    ar1 = [sen.name for sen in run.sensors if sen.noise != "white"]
+    if ar1 or run.rgb_sensors:
+        raise RunFileError(
+            "process noise needs white measurement noise"
+            if ar1
+            else "process noise does not support rgb sensors",
+            key="[sensors.noise] model" if ar1 else "[[sensors]] kind",
+            expected='model = "white" (AR(1) errors and process noise cannot be told apart '
+            "on one series)"
+            if ar1
+            else "thermal sensors only",
+            found=f"AR(1) on {', '.join(ar1)}" if ar1 else "an rgb sensor",
+        )
+    idx = np.concatenate([np.arange(a, b) for a, b in run.segments])
+    gaps = np.zeros(idx.size)
+    starts = np.cumsum([b - a for a, b in run.segments])[:-1]
+    gaps[starts] = (idx[starts] - idx[starts - 1] - 1) * run.model.time_step_seconds
+    scene, params, observations, _ = _scene_on(run, idx)
+    noise_priors = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    return StateSpaceProblem(
+        lambda values: sc.state_space(scene, values),
+        params,
+        observations,
+        run.model.time_step_seconds,
+        gaps=gaps,
+        initial_state_sd=run.model.initial_state_sd,
+        method=run.model.state_filter,
+        noise_priors=noise_priors or None,
+        scales=_sigma_scales(observations),
+    )
+
+
+def _sigma_scales(observations: list[FitObservation]) -> dict[str, float]:
+    """Per sensor a data-based σ scale: the sd of the first differences over √2."""
+    out = {}
+    for o in observations:
+        v = np.where(o.mask, o.values, np.nan)
+        d = np.diff(v)
+        sd = float(np.nanstd(d) / np.sqrt(2.0)) if np.isfinite(d).sum() > 2 else 1.0
+        out[o.name] = sd if sd > 0 else 1.0
+    return out

@@ -160,6 +160,38 @@ PARAMETERS: dict[str, ParamInfo] = {
         "surface-layer heat capacity C_s",
         used_with="`surface_heat_capacity = true` (default 10⁴)",
     ),
+    "process_noise_surface": ParamInfo(
+        "process_noise",
+        (0.0, math.inf),
+        (1e-7, 1.0),
+        "process-noise intensity of the surface temperature",
+        used_with="`process_noise = true` with `surface_heat_capacity = true` (default: free, "
+        "log-normal prior, median 3e-3)",
+    ),
+    "process_noise_interior": ParamInfo(
+        "process_noise",
+        (0.0, math.inf),
+        (1e-7, 1.0),
+        "process-noise intensity of the interior node",
+        used_with="`process_noise = true` with `interior_node` or `semi_infinite` (default: "
+        "free, log-normal prior, median 3e-3)",
+    ),
+    "process_noise_top_cell": ParamInfo(
+        "process_noise",
+        (0.0, math.inf),
+        (1e-7, 1.0),
+        "process-noise intensity of the top cell",
+        used_with="`process_noise = true` with `slab` or `soil_column` (default: free, "
+        "log-normal prior, median 3e-3)",
+    ),
+    "process_noise_deep_cells": ParamInfo(
+        "process_noise",
+        (0.0, math.inf),
+        (1e-7, 1.0),
+        "process-noise intensity shared by the cells below the top one",
+        used_with="`process_noise = true` with `slab` or `soil_column` (default: free, "
+        "log-normal prior, median 3e-3)",
+    ),
 }
 
 #: The parameters each conduction model adds.

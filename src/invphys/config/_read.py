@@ -419,6 +419,9 @@ def _read_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
         end=end,
         wind_speed=s.wind_speed,
         spin_up=s.spin_up,
+        process_noise=s.process_noise,
+        initial_state_sd=s.initial_state_sd,
+        state_filter=s.state_filter,
     )
     settings = dataclasses.asdict(s)
     if s.wind_speed is None:
@@ -655,7 +658,24 @@ def _parameter_defaults(s: SurfaceSpec, presets: Mapping, model: ModelOptions) -
         d["moisture_availability"] = (pre.get("moisture_availability", 0.2), "default")
     if model.surface_heat_capacity:
         d["surface_heat_capacity"] = (1e4, "default")
+    if model.process_noise:
+        for k in _process_noise_names(model):
+            d[k] = (PROCESS_NOISE_MEDIAN, "default (free, log-normal prior)")
     return d
+
+
+#: The median of the default prior of every process-noise intensity. [K s^-½]
+PROCESS_NOISE_MEDIAN = 3e-3
+
+
+def _process_noise_names(model: ModelOptions) -> list[str]:
+    """The process-noise intensities of the model's states (docs/physics.md §11)."""
+    names = ["process_noise_surface"] if model.surface_heat_capacity else []
+    if model.conduction in ("interior_node", "semi_infinite"):
+        names.append("process_noise_interior")
+    elif model.conduction in ("slab", "soil_column"):
+        names += ["process_noise_top_cell", "process_noise_deep_cells"]
+    return names
 
 
 def _read_parameters(pt: _Table, defaults: Mapping, model: ModelOptions):
@@ -678,6 +698,13 @@ def _read_parameters(pt: _Table, defaults: Mapping, model: ModelOptions):
     settings: dict[str, Any] = {}
     for k, (dv, src) in defaults.items():
         free_default = k == "convection_scale" and model.convection_scale == "fit"
+        if k.startswith("process_noise_") and k not in pt.data:
+            pt.allowed.append(k)
+            params[k] = Param(
+                dv, prior=LogNormal(math.log(dv), 2.0), unit=SI_UNITS[PARAMETERS[k].kind]
+            )
+            settings[k] = dict(value=dv, fixed=False, source=src)
+            continue
         p, spec = _read_param(pt, k, PARAMETERS[k], dv, default_free=free_default, default_from=src)
         params[k] = p
         if k in pt.data or free_default:

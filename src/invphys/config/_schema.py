@@ -26,6 +26,7 @@ import pandas as pd
 from ..fit._least_squares import METHODS
 from ..fit._losses import LOSSES
 from ..fit._problem import NOISE_MODELS
+from ..fit._statespace import STATE_FILTERS
 from ..internal._errors import PhysicalRangeError, did_you_mean
 from ..internal._logspec import TIME_LABELS
 from ..internal._stations import FLUX_FORMATS
@@ -446,6 +447,20 @@ def _slab_keys_need_slab(t: _Table, s: Mapping, ctx: Mapping) -> None:
             )
 
 
+def _process_noise_needs_a_state(t: _Table, s: Mapping, ctx: Mapping) -> None:
+    """``process_noise`` needs a state with memory: not ``r_value`` without a surface heat
+    capacity."""
+    if s["process_noise"] and s["conduction"] == "r_value" and not s["surface_heat_capacity"]:
+        raise t.err(
+            "process_noise",
+            value=True,
+            what="process noise needs a state with a heat capacity",
+            expected="surface_heat_capacity = true, or conduction = interior_node, "
+            "semi_infinite, slab or soil_column",
+            found='conduction = "r_value" without surface_heat_capacity = true',
+        )
+
+
 def _spin_up_needs_soil_column(t: _Table, s: Mapping, ctx: Mapping) -> None:
     """``spin_up`` other than ``none`` only with ``conduction = "soil_column"`` (the other
     models' initial temperatures are parameters of their own)."""
@@ -637,6 +652,28 @@ class ModelSpec:
         reader=_read_wind_speed,
     )
     surface_heat_capacity: bool = key("bool", "adds `surface_heat_capacity`", False)
+    process_noise: bool = key(
+        "bool",
+        "the grey-box state-space fit (docs/physics.md §11): the states follow the physics "
+        "plus process noise (`process_noise_<state>` parameters), the likelihood is the "
+        "Kalman filter's; sensors' noise must be `white`. Needs a state with a heat capacity "
+        "(not `r_value` without `surface_heat_capacity = true`)",
+        False,
+    )
+    initial_state_sd: float = key(
+        "number",
+        "with `process_noise`: the standard deviation of the conduction state before the "
+        "first step about `interior_temperature_initial` (0: known exactly)",
+        0.0,
+        unit="K",
+        check=at_least(0.0, "a non-negative standard deviation [K]"),
+    )
+    state_filter: str = key(
+        "str",
+        "with `process_noise`: `ekf` (extended Kalman filter) or `ukf` (unscented)",
+        "ekf",
+        choices=STATE_FILTERS,
+    )
     shading: str = key(
         "str",
         "`none`, `logged` (needs `shaded_fraction`, and `shortwave_direct_normal` with measured "
@@ -682,6 +719,7 @@ class ModelSpec:
     __rules__ = (
         _slab_keys_need_slab,
         _spin_up_needs_soil_column,
+        _process_noise_needs_a_state,
         _far_side_fits_conduction,
         _wind_given_once,
         _time_step_at_least_1s,

@@ -35,6 +35,7 @@ from ._problem import Observation
 
 __all__ = [
     "PROCESS_NOISE_PRIOR",
+    "STATE_FILTERS",
     "StateSpaceFit",
     "StateSpaceProblem",
     "fit_state_space",
@@ -46,6 +47,8 @@ __all__ = [
 #: layer) and a factor e² either way at one sd. [K s^-½]
 PROCESS_NOISE_PRIOR = LogNormal(math.log(3e-3), 2.0)
 _Z90 = 1.6448536269514722
+#: The filters of a :class:`StateSpaceProblem` (the run files' ``[model] state_filter``).
+STATE_FILTERS = ("ekf", "ukf")
 
 
 class StateSpaceProblem:

@@ -54,6 +54,7 @@ SI_UNITS: dict[str, str] = {
     "thermal_inertia": "J/m2/K/s0.5",
     "volumetric_heat_capacity": "J/m3/K",
     "heat_transfer_coefficient": "W/m2/K",
+    "process_noise": "K/s0.5",
 }
 
 
@@ -149,6 +150,7 @@ _UNIT_LIST = (
     Unit("MJ/m3/K", "volumetric_heat_capacity", 1e6, 0.0, ("MJ m-3 K-1",)),
     Unit("J/m2/K/s0.5", "thermal_inertia", 1.0, 0.0, ("J m-2 K-1 s-1/2", "tiu", "TIU")),
     Unit("W/m2/K", "heat_transfer_coefficient", 1.0, 0.0, ("W m-2 K-1", "W/(m2 K)")),
+    Unit("K/s0.5", "process_noise", 1.0, 0.0, ("K s-1/2", "K s^-1/2", "K/sqrt(s)")),
 )
 
 #: Every unit by canonical name.
