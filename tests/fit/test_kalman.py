@@ -48,14 +48,15 @@ def _fns(A, b, C, d):
     return (lambda x, k: A @ x + b[k]), (lambda x, k: C @ x + d[k])
 
 
-def _joint(A, b, C, d, r, Qd, m0, P0):
+def _joint(A, b, C, d, r, Qd, m0, P0, inflation=None):
     """Mean and covariance of (x_0..x_{N-1}) and of (y_0..y_{N-1}), exactly."""
     nx = A.shape[0]
+    g = np.zeros((N, nx)) if inflation is None else inflation
     means, vars_ = [], []
     m, P = m0, P0
     for k in range(N):
         m = A @ m + b[k]
-        P = A @ P @ A.T + Qd
+        P = A @ (P + np.diag(g[k])) @ A.T + Qd
         means.append(m)
         vars_.append(P)
     Sx = np.zeros((N * nx, N * nx))
@@ -101,6 +102,20 @@ def test_linear_loglik_equals_exact_multivariate_normal():
     model = _model()
     ll = float(_run(model).log_likelihood)
     assert ll == pytest.approx(_exact_loglik(model), rel=1e-8)
+
+
+def test_inflation_before_a_step_equals_the_exact_likelihood():
+    """A restart after a gap: variance added to the state before step 20."""
+    A, b, C, d, r, q, m0, P0, y, mask = _model(6)
+    g = np.zeros((N, 2))
+    g[20] = [0.4, 0.1]
+    Qd = np.diag(q**2 * DT * (1 - np.diag(A) ** 2) / (-2 * np.log(np.diag(A))))
+    _, _, my, Sy, _ = _joint(A, b, C, d, r, Qd, m0, P0, g)
+    sel = mask.ravel()
+    exact = multivariate_normal(my[sel], Sy[np.ix_(sel, sel)]).logpdf(y.ravel()[sel])
+    f, h = _fns(A, b, C, d)
+    ll = kalman_filter(f, h, m0, P0, q, r, y, mask, DT, inflation=g).log_likelihood
+    assert float(ll) == pytest.approx(exact, rel=1e-8)
 
 
 def test_ukf_equals_kf_on_a_linear_model():
