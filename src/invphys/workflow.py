@@ -325,6 +325,8 @@ def fit_run(
     from .build import build_problem
 
     check_output_folder(out, run)
+    if run.model.process_noise:
+        return _fit_state_space_run(run, out, progress=progress, title=title, extra=extra)
     chain = check_chain(run, out, mcmc=mcmc, seed=seed, restart=restart)
     problem = build_problem(run)
     check_enough_data(run, problem)
@@ -355,6 +357,60 @@ def fit_run(
     else:
         (out / "posterior.nc").unlink(missing_ok=True)  # an earlier run's, now stale
     return _write_result(out, result, pf, post)
+
+
+def _fit_state_space_run(run, out, *, progress: bool, title, extra) -> FitOutcome:
+    """``fit_run`` with ``[model] process_noise = true``: the grey-box state-space fit.
+
+    The best fit and the joint Laplace (:func:`invphys.fit.fit_state_space`), the filtered
+    and smoothed interior temperature and the standardised innovations (``series.csv``, a
+    figure, ``result.json``'s ``innovations``), then the report. The posterior of this
+    mode is :func:`invphys.fit.sample` on the problem (not run here).
+    """
+    import pandas as pd
+
+    from . import __version__
+    from .build import build_state_space_problem
+    from .fit import fit_state_space, state_space_series
+    from .report import _statespace as ss_report
+
+    problem = build_state_space_problem(run)
+    out = _result_folder(out)
+    _stage(progress, "fitting the state-space model (Kalman-filter likelihood)")
+    fit = fit_state_space(problem, max_steps=run.fit.max_steps)
+    series = state_space_series(problem, fit.values)
+    diag = series.pop("innovation_diagnostics")
+    idx = np.concatenate([np.arange(a, b) for a, b in run.segments])
+    time = run.time[idx]
+    cols = dict(series)
+    for j, o in enumerate(problem.observations):
+        cols[f"{o.name}_observed"] = np.where(problem.mask[:, j], problem.y[:, j], np.nan)
+    (out / "figures").mkdir(exist_ok=True)
+    ss_report.plot_interior_temperature(
+        time,
+        series["interior_filtered"],
+        series["interior_filtered_sd"],
+        series["interior_smoothed"],
+        series["interior_smoothed_sd"],
+        out / "figures" / "interior_temperature.png",
+    )
+    figures = [
+        _figure(
+            "figures/interior_temperature.png",
+            "interior temperature: filtered (from the data up to each step) and smoothed "
+            "(all data), 90 % bands",
+        )
+    ]
+    warnings = [] if fit.converged else ["the best fit did not converge"]
+    result = ss_report.state_space_result(
+        problem, fit, diag, figures, warnings, title=title, version=__version__
+    )
+    if callable(extra):
+        extra = extra(result, fit)
+    if extra:
+        result.update(extra)
+    _write_series(out, pd.DataFrame(cols, index=pd.DatetimeIndex(time, name="time")))
+    return _write_result(out, result, fit, None)
 
 
 _TEMPORARY = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")  # io._atomic's mkstemp names

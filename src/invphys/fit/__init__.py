@@ -43,6 +43,11 @@ from ._sample import EnsembleDEMove as EnsembleDEMove
 from ._sample import EnsembleStretchMove as EnsembleStretchMove
 from ._sample import SampleResult as SampleResult
 from ._sample import sample as sample
+from ._statespace import StateSpaceFit as StateSpaceFit
+from ._statespace import StateSpaceProblem as StateSpaceProblem
+from ._statespace import fit_state_space as fit_state_space
+from ._statespace import innovation_diagnostics as innovation_diagnostics
+from ._statespace import state_space_series as state_space_series
 from ._status import FitStatus as FitStatus
 
 __all__ = [
@@ -71,6 +76,8 @@ __all__ = [
     "ProblemFit",
     "ProfileLikelihood",
     "SampleResult",
+    "StateSpaceFit",
+    "StateSpaceProblem",
     "TruncatedNormal",
     "Uniform",
     "WeakDirection",
@@ -78,6 +85,9 @@ __all__ = [
     "diagnose",
     "ensemble_rhat",
     "estimate_ar1",
+    "fit_state_space",
+    "innovation_diagnostics",
+    "state_space_series",
     "fit_pixels",
     "fit_problem",
     "laplace_interval",

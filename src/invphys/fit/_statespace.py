@@ -40,6 +40,8 @@ __all__ = [
     "StateSpaceProblem",
     "fit_state_space",
     "hessian",
+    "innovation_diagnostics",
+    "state_space_series",
 ]
 
 #: The default prior of every process-noise intensity: log-normal with median
@@ -359,3 +361,76 @@ def _laplace(problem, space: ParamSpace, z, hess, sol) -> StateSpaceFit:
         unconstrained=z,
         n_data=problem.n_data,
     )
+
+
+def innovation_diagnostics(standardised: np.ndarray, max_lag: int = 10) -> dict[str, float | int]:
+    r"""Whiteness of one sensor's standardised innovations (the residuals of record).
+
+    Parameters
+    ----------
+    standardised
+        v_k/√S_k,ii on the steps, NaN where missing. [1]
+    max_lag
+        Lags in the Ljung–Box statistic (fewer when the series is short: n/4 at most).
+
+    Returns
+    -------
+    ``{"n", "mean", "sd", "lag1", "ljung_box_q", "ljung_box_lags", "ljung_box_p"}``: the
+    lag-1 autocorrelation and Ljung & Box's Q = n(n+2) Σ_h r_h²/(n − h), χ² with as many
+    degrees of freedom as lags. Missing steps are left out (the series is joined across
+    them). For a correct model the innovations are white with unit variance.
+
+    References
+    ----------
+    .. [1] G. M. Ljung and G. E. P. Box, "On a measure of lack of fit in time series
+       models," Biometrika, vol. 65, no. 2, pp. 297-303, 1978, doi:10.1093/biomet/65.2.297.
+    """
+    from scipy.stats import chi2
+
+    e = np.asarray(standardised, dtype=float)
+    e = e[np.isfinite(e)]
+    n = e.size
+    lags = int(max(1, min(max_lag, n // 4)))
+    d = e - e.mean()
+    c0 = float(d @ d)
+    r = np.array([float(d[h:] @ d[:-h]) / c0 for h in range(1, lags + 1)])
+    q = float(n * (n + 2) * np.sum(r**2 / (n - np.arange(1, lags + 1))))
+    return {
+        "n": int(n),
+        "mean": float(e.mean()),
+        "sd": float(e.std(ddof=1)),
+        "lag1": float(r[0]),
+        "ljung_box_q": q,
+        "ljung_box_lags": lags,
+        "ljung_box_p": float(chi2.sf(q, lags)),
+    }
+
+
+def state_space_series(problem: StateSpaceProblem, values: Mapping[str, float]) -> dict:
+    """The per-step series a state-space fit reports, at ``values``.
+
+    Returns
+    -------
+    dict with ``"<sensor>_predicted"`` (one-step prediction h(m_k|k−1)),
+    ``"<sensor>_innovation"`` (standardised; NaN where missing), ``"interior_filtered"`` and
+    ``"interior_filtered_sd"`` (m_k|k, the estimate from the data up to step k),
+    ``"interior_smoothed"`` and ``"interior_smoothed_sd"`` (m_k|n, from all data), each of
+    the problem's length; and ``"innovation_diagnostics"``: per sensor
+    :func:`innovation_diagnostics`. [data units; K]
+    """
+    v = {k: jnp.asarray(x) for k, x in values.items()}
+    f, s = jax.jit(problem.smooth)(v)
+    i = problem.interior_index(v)
+    z = np.asarray(f.standardised_innovations(problem.mask))
+    out: dict[str, Any] = {}
+    diag = {}
+    for j, o in enumerate(problem.observations):
+        out[f"{o.name}_predicted"] = np.asarray(f.predicted_observation[:, j])
+        out[f"{o.name}_innovation"] = z[:, j]
+        diag[o.name] = innovation_diagnostics(z[:, j])
+    out["interior_filtered"] = np.asarray(f.filtered_mean[:, i])
+    out["interior_filtered_sd"] = np.sqrt(np.maximum(np.asarray(f.filtered_cov[:, i, i]), 0.0))
+    out["interior_smoothed"] = np.asarray(s.mean[:, i])
+    out["interior_smoothed_sd"] = np.sqrt(np.maximum(np.asarray(s.cov[:, i, i]), 0.0))
+    out["innovation_diagnostics"] = diag
+    return out

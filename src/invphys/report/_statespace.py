@@ -1,0 +1,143 @@
+"""The result of a grey-box state-space fit: ``result.json`` content, verdicts, figure.
+
+``[model] process_noise = true`` (docs/physics.md §11). The residuals of record are the
+standardised innovations; the interior temperature is reported as the filter tracked it
+(each step from the data up to it) and as the RTS smoother gives it (all data), both with
+90 % bands.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._figures import _plt, _save
+
+__all__ = ["plot_interior_temperature", "state_space_result", "state_space_verdicts"]
+
+_Z90 = 1.6448536269514722
+#: Ljung–Box p below which the innovations count as not white.
+WHITENESS_P = 0.01
+
+
+def plot_interior_temperature(time, filtered, filtered_sd, smoothed, smoothed_sd, path) -> Path:
+    """The interior temperature the filter tracked and the smoothed one, with 90 % bands.
+
+    Parameters
+    ----------
+    time
+        Step times.
+    filtered, filtered_sd
+        m_k|k and its sd. [K]
+    smoothed, smoothed_sd
+        m_k|n and its sd. [K]
+    path
+        PNG file.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    f, fs = np.asarray(filtered), np.asarray(filtered_sd)
+    s, ss = np.asarray(smoothed), np.asarray(smoothed_sd)
+    ax.fill_between(time, f - _Z90 * fs, f + _Z90 * fs, alpha=0.25, label="filtered, 90 %")
+    ax.plot(time, f, lw=1.2, label="filtered (data up to each step)")
+    ax.fill_between(time, s - _Z90 * ss, s + _Z90 * ss, alpha=0.25, label="smoothed, 90 %")
+    ax.plot(time, s, lw=1.0, ls="--", label="smoothed (all data)")
+    ax.set_ylabel("interior temperature [K]")
+    ax.legend(fontsize=8)
+    fig.autofmt_xdate()
+    return _save(fig, Path(path))
+
+
+def state_space_verdicts(
+    params: Mapping[str, Any], fit: Any, innovations: Mapping[str, Mapping[str, float]]
+) -> dict[str, tuple[bool, str | None]]:
+    """Per free parameter ``(determined, reason)`` of a state-space fit.
+
+    Not determined: no Laplace interval (at a bound, or on a direction the Hessian does
+    not constrain); the innovations of a sensor not white (Ljung–Box p < 0.01: the model
+    is wrong in a way the noise does not absorb, and every interval is too narrow); or a
+    physical parameter with an informative prior pushed to a bound (the fit compensates a
+    structural misfit there, and the others' intervals are conditional on it).
+    """
+    out: dict[str, tuple[bool, str | None]] = {}
+    bad_white = [
+        f"{name} (Ljung-Box p = {d['ljung_box_p']:.2g})"
+        for name, d in innovations.items()
+        if d["ljung_box_p"] < WHITENESS_P
+    ]
+    pushed = [
+        n
+        for n in fit.free
+        if not math.isfinite(fit.stderr[n])
+        and params[n].prior is not None
+        and type(params[n].prior).__name__ not in ("Uniform", "LogNormal")
+    ]
+    for n in fit.free:
+        if not math.isfinite(fit.stderr[n]):
+            out[n] = (False, "no Laplace interval: at a bound or not constrained by the data")
+        elif bad_white:
+            out[n] = (False, "innovations not white: " + ", ".join(bad_white))
+        elif pushed and not n.startswith(("sigma_", "process_noise_")):
+            out[n] = (
+                False,
+                f"{', '.join(pushed)} ended at a bound against its prior: the model "
+                "compensates a structural misfit there",
+            )
+        else:
+            out[n] = (True, None)
+    return out
+
+
+def state_space_result(
+    problem: Any,
+    fit: Any,
+    innovations: Mapping[str, Mapping[str, float]],
+    figures: list[dict[str, str]],
+    warnings: list[str],
+    *,
+    title: str | None = None,
+    version: str = "",
+) -> dict[str, Any]:
+    """The ``result.json`` content of a state-space fit (docs/outputs.md)."""
+    verdicts = state_space_verdicts(problem.params, fit, innovations)
+    parameters = {}
+    for name, p in problem.params.items():
+        entry: dict[str, Any] = {
+            "value": fit.values[name],
+            "unit": p.unit or "",
+            "fixed": bool(p.fixed),
+        }
+        if not p.fixed:
+            lo, hi = fit.interval90[name]
+            se = fit.stderr[name]
+            entry["stderr"] = se if math.isfinite(se) else None
+            entry["ci90"] = [lo, hi] if math.isfinite(lo) and math.isfinite(hi) else None
+            entry["determined"], reason = verdicts[name]
+            if reason:
+                entry["reason"] = reason
+        parameters[name] = entry
+    return {
+        "invphys_version": version,
+        "title": title or "invphys state-space fit",
+        "mode": "state_space",
+        "parameters": parameters,
+        "fit": {
+            "converged": fit.converged,
+            "message": f"BFGS on the full negative log-posterior, {fit.n_steps} steps"
+            + ("" if fit.converged else " (not converged)"),
+            "method": "bfgs",
+            "filter": problem.method,
+            "log_likelihood": fit.log_likelihood,
+            "log_likelihood_kind": f"{problem.method.upper()} approximation",
+            "hessian_positive_definite": fit.hessian_ok,
+            "n_data": fit.n_data,
+            "aic": fit.aic,
+        },
+        "innovations": dict(innovations),
+        "figures": figures,
+        "warnings": warnings,
+    }
