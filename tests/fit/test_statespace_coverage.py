@@ -69,45 +69,46 @@ def _simulate(ss, key, n, sigma):
     return xs, ys + sigma * jax.random.normal(k2, ys.shape)
 
 
-def _replicates():
+def _replicates(n_rep=N_REP):
     prob = build_problem(load_run(_demo_path()))
     scene = prob.scene
-    o = prob.observations[0]
-    n = o.values.shape[0]
+    n = prob.observations[0].values.shape[0]
     ss_true = sc.state_space(scene, TRUTH)
-    keys = jax.random.split(jax.random.PRNGKey(20260417), N_REP)
+    keys = jax.random.split(jax.random.PRNGKey(20260417), n_rep)
     xs, ys = jax.jit(jax.vmap(lambda k: _simulate(ss_true, k, n, TRUTH["sigma_uw_ir"])))(keys)
     params = _params()
     space = ParamSpace(params)
+    obs = [Observation("uw_ir", np.zeros(n), unit="W m-2", noise="white")]
+    prob_ss = StateSpaceProblem(lambda v: sc.state_space(scene, v), params, obs, DT)
+
+    def nlp(z, y):
+        prob_ss.y = y  # the replicate's data (traced), every step observed
+        return _negative_log_posterior(prob_ss, space)(z)
+
     solver = optx.BFGS(rtol=1e-8, atol=1e-8)
+    opts = {"autodiff_mode": "fwd"}
 
-    def one(y):
-        obs = [Observation("uw_ir", np.zeros(n), unit="W m-2", noise="white")]
-        p = StateSpaceProblem(lambda v: sc.state_space(scene, v), params, obs, DT)
-        p.y = y  # the replicate's data (a traced array), every step observed
-        nlp = _negative_log_posterior(p, space)
-        sol = optx.minimise(
-            nlp, solver, space.z0, max_steps=300, throw=False, options={"autodiff_mode": "fwd"}
-        )
-        z = sol.value
-        grad = jax.jacfwd(nlp)
-        h = jnp.stack(
-            [(grad(z + 1e-4 * e) - grad(z - 1e-4 * e)) / 2e-4 for e in jnp.eye(z.shape[0])],
-            axis=1,
-        )
-        values = space.to_values(z)
-        f = p.filter(values)
-        sm = rts_smoother(f)
-        i = 1
-        return z, 0.5 * (h + h.T), sol.result == optx.RESULTS.successful, sm.mean[:, i], sm.cov[
-            :, i, i
-        ]
+    def best(y):
+        sol = optx.minimise(nlp, solver, space.z0, y, max_steps=300, throw=False, options=opts)
+        return sol.value, sol.result == optx.RESULTS.successful
 
-    z, h, ok, m_int, v_int = jax.jit(jax.vmap(one))(ys[:, :, :])
+    z, ok = jax.jit(jax.vmap(best))(ys)
+    grad = jax.jit(jax.vmap(jax.jacfwd(nlp)))
+    cols = []
+    for e in np.eye(z.shape[1]):
+        cols.append((grad(z + 1e-4 * e, ys) - grad(z - 1e-4 * e, ys)) / 2e-4)
+    h = jnp.stack(cols, axis=2)
+
+    def smooth(z, y):
+        prob_ss.y = y
+        sm = rts_smoother(prob_ss.filter(space.to_values(z)))
+        return sm.mean[:, 1], sm.cov[:, 1, 1]
+
+    m_int, v_int = jax.jit(jax.vmap(smooth))(z, ys)
     return dict(
         space=space,
         z=np.asarray(z),
-        hess=np.asarray(h),
+        hess=np.asarray(0.5 * (h + jnp.swapaxes(h, 1, 2))),
         ok=np.asarray(ok),
         interior=np.asarray(xs[:, :, 1]),
         m_int=np.asarray(m_int),

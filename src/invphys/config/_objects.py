@@ -109,7 +109,7 @@ class ModelOptions:
     end: pd.Timestamp | None
     wind_speed: float | None = None  # assumed constant wind [m s-1] when no log has wind
     spin_up: str = "none"  # the initial state: "none" or "cyclic" (soil_column only)
-    process_noise: bool = False  # the grey-box state-space fit (docs/physics.md §11)
+    process_noise: bool = False  # the grey-box state-space fit (docs/physics.md §10.4)
     initial_state_sd: float = 0.0  # sd of the conduction state before the first step [K]
     state_filter: str = "ekf"  # "ekf" or "ukf"
 

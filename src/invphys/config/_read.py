@@ -669,7 +669,7 @@ PROCESS_NOISE_MEDIAN = 3e-3
 
 
 def _process_noise_names(model: ModelOptions) -> list[str]:
-    """The process-noise intensities of the model's states (docs/physics.md §11)."""
+    """The process-noise intensities of the model's states (docs/physics.md §10.4)."""
     names = ["process_noise_surface"] if model.surface_heat_capacity else []
     if model.conduction in ("interior_node", "semi_infinite"):
         names.append("process_noise_interior")

@@ -654,7 +654,7 @@ class ModelSpec:
     surface_heat_capacity: bool = key("bool", "adds `surface_heat_capacity`", False)
     process_noise: bool = key(
         "bool",
-        "the grey-box state-space fit (docs/physics.md §11): the states follow the physics "
+        "the grey-box state-space fit (docs/physics.md §10.4): the states follow the physics "
         "plus process noise (`process_noise_<state>` parameters), the likelihood is the "
         "Kalman filter's; sensors' noise must be `white`. Needs a state with a heat capacity "
         "(not `r_value` without `surface_heat_capacity = true`)",

@@ -20,7 +20,7 @@ differentiable end to end and :func:`jax.vmap`-able over parameter sets.
 
 The update is Joseph's form, P⁺ = (I − KH)P(I − KH)ᵀ + K R Kᵀ, symmetric and positive
 semi-definite in floating point (Bucy & Joseph 1968). Written here rather than taken from
-dynamax (docs/physics.md §11): dynamax's nonlinear filters have no missing observations
+dynamax (docs/physics.md §10.4): dynamax's nonlinear filters have no missing observations
 (a NaN poisons the series), no per-step covariance inflation, and its update is not the
 Joseph form; it also pulls in a nightly TensorFlow Probability build.
 """

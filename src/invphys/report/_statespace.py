@@ -1,6 +1,6 @@
 """The result of a grey-box state-space fit: ``result.json`` content, verdicts, figure.
 
-``[model] process_noise = true`` (docs/physics.md §11). The residuals of record are the
+``[model] process_noise = true`` (docs/physics.md §10.4). The residuals of record are the
 standardised innovations; the interior temperature is reported as the filter tracked it
 (each step from the data up to it) and as the RTS smoother gives it (all data), both with
 90 % bands.

@@ -1,4 +1,4 @@
-r"""The state-space form of a one-surface scene (docs/physics.md §11).
+r"""The state-space form of a one-surface scene (docs/physics.md §10.4).
 
 The state after step k is x_k = (T_s,k, conduction state_k): the surface temperature the
 step solved and the conduction component's state (the interior node's T_int, or the slab's
