@@ -359,7 +359,14 @@ def fit_run(
     return _write_result(out, result, pf, post)
 
 
-def _fit_state_space_run(run, out, *, progress: bool, title, extra) -> FitOutcome:
+def _fit_state_space_run(
+    run,
+    out,
+    *,
+    progress: bool,
+    title: str | None,
+    extra: Mapping[str, Any] | Callable[[dict, Any], Mapping[str, Any]] | None,
+) -> FitOutcome:
     """``fit_run`` with ``[model] process_noise = true``: the grey-box state-space fit.
 
     The best fit and the joint Laplace (:func:`invphys.fit.fit_state_space`), the filtered
@@ -405,10 +412,9 @@ def _fit_state_space_run(run, out, *, progress: bool, title, extra) -> FitOutcom
     result = ss_report.state_space_result(
         problem, fit, diag, figures, warnings, title=title, version=__version__
     )
-    if callable(extra):
-        extra = extra(result, fit)
-    if extra:
-        result.update(extra)
+    more = extra(result, fit) if callable(extra) else extra
+    if more:
+        result.update(more)
     _write_series(out, pd.DataFrame(cols, index=pd.DatetimeIndex(time, name="time")))
     return _write_result(out, result, fit, None)
 

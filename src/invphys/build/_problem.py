@@ -296,7 +296,7 @@ def _sigma_scales(observations: list[FitObservation]) -> dict[str, float]:
     """Per sensor a data-based σ scale: the sd of the first differences over √2."""
     out = {}
     for o in observations:
-        v = np.where(o.mask, o.values, np.nan)
+        v = np.where(np.asarray(o.mask, dtype=bool), o.values, np.nan)
         d = np.diff(v)
         sd = float(np.nanstd(d) / np.sqrt(2.0)) if np.isfinite(d).sum() > 2 else 1.0
         out[o.name] = sd if sd > 0 else 1.0

@@ -160,7 +160,7 @@ def state_space(scene: Scene, values: Mapping) -> ThermalStateSpace:
 
     def observe(x, k):
         d = jax.tree_util.tree_map(lambda a: a[k], drivers)
-        result = ThermalResult(x[0], *([nan] * 10), None)
+        result = ThermalResult(x[0], nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, None)
         return jnp.stack([jnp.reshape(sen.predict(result, v, d), ()) for sen in scene.sensors])
 
     cond_names = surf.model.conduction_component.state_names
