@@ -1,0 +1,58 @@
+"""The state-space fit on the demo day (SURFRAD Alamosa, 2016-01-01) through ``fit_run``.
+
+The run file is the demo's with ``[model] process_noise = true`` and white noise. The
+albedo's 90 % interval must cover the radiometers' value (median of uw_solar/dw_solar,
+an independent measurement) or result.json must say ``determined: false`` with a reason;
+the result folder must hold the innovations' diagnostics and the interior-temperature
+series the filter tracked.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from invphys.build import load_run
+from invphys.demo import _demo_path, measured_albedo
+from invphys.workflow import fit_run
+
+pytestmark = pytest.mark.slow  # one state-space fit of 144 steps: ~2 min on one core
+
+
+def state_space_text(text: str) -> str:
+    """The run file with process noise on and white sensor noise."""
+    text = re.sub(r"^\[model\]\s*$", "[model]\nprocess_noise = true", text, count=1, flags=re.M)
+    return re.sub(r"noise = \{[^}]*\}", 'noise = { model = "white" }', text)
+
+
+@pytest.fixture(scope="module")
+def demo_result(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ss_demo")
+    text = state_space_text(_demo_path().read_text()).replace("walkers = 16", "walkers = 32")
+    assert "process_noise = true" in text and 'model = "white"' in text
+    (tmp / "run.toml").write_text(text)
+    fit_run(load_run(tmp / "run.toml"), tmp / "out", progress=False)
+    return tmp / "out"
+
+
+def test_demo_albedo_covers_the_radiometers_or_is_not_determined(demo_result):
+    result = json.loads((demo_result / "result.json").read_text())
+    albedo = result["parameters"]["albedo"]
+    measured = measured_albedo()[0]
+    lo, hi = albedo["ci90"]
+    assert (lo <= measured <= hi) or (albedo["determined"] is False and albedo["reason"])
+    assert result["fit"]["log_likelihood_kind"] == "EKF approximation"
+
+
+def test_demo_result_folder_has_innovations_and_interior_series(demo_result):
+    result = json.loads((demo_result / "result.json").read_text())
+    d = result["innovations"]["uw_ir"]
+    assert d["n"] == 144 and 0.0 <= d["ljung_box_p"] <= 1.0
+    series = pd.read_csv(demo_result / "series.csv")
+    for col in ("interior_filtered", "interior_filtered_sd", "uw_ir_innovation"):
+        assert np.isfinite(series[col]).all()
+    assert (demo_result / "figures" / "interior_temperature.png").is_file()
