@@ -56,3 +56,24 @@ def test_demo_result_folder_has_innovations_and_interior_series(demo_result):
     for col in ("interior_filtered", "interior_filtered_sd", "uw_ir_innovation"):
         assert np.isfinite(series[col]).all()
     assert (demo_result / "figures" / "interior_temperature.png").is_file()
+
+
+def test_emcee_samples_the_filter_likelihood(demo_result):
+    """``sample`` on the state-space problem: its stored log-density of a walker equals the
+    filter's log-likelihood plus the log prior and the transform's Jacobian there."""
+    import jax
+
+    from invphys.build import build_state_space_problem
+    from invphys.fit import ParamSpace, sample
+
+    problem = build_state_space_problem(load_run(demo_result.parent / "run.toml"))
+    result = json.loads((demo_result / "result.json").read_text())
+    start = {k: v["value"] for k, v in result["parameters"].items()}
+    space = ParamSpace(problem.params)
+    post = sample(problem, start, walkers=2 * space.n_free, ensembles=2, steps=6, burn=0, seed=1)
+    x = post.chain[-1, 0]
+    values = {**start, **dict(zip(space.free, (float(v) for v in x), strict=True))}
+    z = space.to_unconstrained(values)
+    expect = float(jax.jit(problem.log_likelihood)(space.to_values(z)))
+    expect += float(space.log_prior_unconstrained(z))
+    assert float(post.log_prob[-1, 0]) == pytest.approx(expect, rel=1e-9, abs=1e-7)

@@ -242,8 +242,9 @@ def _summary_words(result: dict) -> list[str]:
                 "not trustworthy. " + str(mcmc.get("verdict", ""))
             )
     else:
+        how = "Hessian" if result.get("mode") == "state_space" else "Gauss–Newton"
         words.append(
-            "No posterior sampling was run: uncertainties are the Laplace (Gauss–Newton) "
+            f"No posterior sampling was run: uncertainties are the Laplace ({how}) "
             "approximation at the best fit, mapped through each parameter's bound transform."
         )
     noise = fit.get("noise")
@@ -379,6 +380,9 @@ def format_report(
     laplace = (
         "Laplace standard error (covariance from the SVD of the Jacobian, scaled by the "
         "residual variance χ²/(n − p))"
+        if result.get("mode") != "state_space"
+        else "Laplace standard error (the inverse Hessian of the full negative log-posterior "
+        "of the Kalman filter, over every free parameter jointly, noise included)"
     )
     doc.paragraph(
         f"Estimate = {src}; ± 1σ = "
