@@ -69,6 +69,9 @@ def test_emcee_samples_the_filter_likelihood(demo_result):
     problem = build_state_space_problem(load_run(demo_result.parent / "run.toml"))
     result = json.loads((demo_result / "result.json").read_text())
     start = {k: v["value"] for k, v in result["parameters"].items()}
+    # away from the bounds (the best fit's emissivity sits at 1, where the constrained
+    # value cannot carry the unconstrained one's precision)
+    start.update(emissivity=0.96, sigma_uw_ir=2.0)
     space = ParamSpace(problem.params)
     post = sample(problem, start, walkers=2 * space.n_free, ensembles=2, steps=6, burn=0, seed=1)
     x = post.chain[-1, 0]
