@@ -98,7 +98,8 @@ def _replicates(n_rep=N_REP):
     grad = jax.jit(jax.vmap(jax.jacfwd(nlp)))
     cols = []
     for e in np.eye(z.shape[1]):
-        cols.append((grad(z + 1e-4 * e, ys) - grad(z - 1e-4 * e, ys)) / 2e-4)
+        step = 1e-4 * jnp.asarray(e)[None, :]
+        cols.append((grad(z + step, ys) - grad(z - step, ys)) / 2e-4)
     h = jnp.stack(cols, axis=2)
 
     def smooth(z, y):
@@ -158,6 +159,7 @@ def test_correct_model_estimates_are_unbiased(replicates):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="measured 48 replicates: albedo 0.75, R 0.85, T_init 0.73, q 0.77, sigma 0.85 "
     "(the Laplace sd is 0.7-0.85 x the estimates' spread; q biased low towards its prior "
     "median); docs/validation.md",
@@ -175,6 +177,7 @@ def test_correct_model_intervals_cover_at_the_nominal_rate(replicates):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="measured 0.65: the plug-in smoother band leaves out the parameters' uncertainty "
     "(interior_temperature_initial's above all); docs/validation.md",
 )
