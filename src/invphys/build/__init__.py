@@ -15,6 +15,7 @@ from ._data import load_data as load_data
 from ._pixels import fit_run_pixels as fit_run_pixels
 from ._pixels import run_pixel_inputs as run_pixel_inputs
 from ._problem import build_problem as build_problem
+from ._problem import build_state_space_problem as build_state_space_problem
 from ._problem import thermal_model as thermal_model
 from ._run import Run as Run
 from ._run import load_run as load_run
@@ -26,13 +27,14 @@ __all__ = [
     "Run",
     "RunData",
     "build_problem",
+    "build_state_space_problem",
     "colour_run_inputs",
     "fit_run_colour",
-    "run_body_colour",
     "fit_run_pixels",
     "load_data",
     "load_run",
     "register_problem_builder",
+    "run_body_colour",
     "run_pixel_inputs",
     "thermal_model",
 ]
