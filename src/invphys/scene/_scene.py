@@ -327,7 +327,11 @@ class Scene(eqx.Module):
 
         surfaces = tuple(
             eqx.tree_at(
-                lambda s: s.drivers, s, Drivers(*(None if f is None else pad(f) for f in s.drivers))
+                lambda s: s.drivers,
+                s,
+                s.drivers._replace(
+                    **{k: pad(v) for k, v in s.drivers._asdict().items() if v is not None}
+                ),
             )
             for s in self.surfaces
         )
