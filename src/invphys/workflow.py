@@ -308,7 +308,9 @@ def fit_run(
     variants
         Model-structure variants fitted to the same data: label → ``{parameter: best
         fit}``. A parameter they move by more than its interval's width is not determined
-        (``reason`` in ``result.json``; docs/verdicts.md).
+        (``reason`` in ``result.json``; docs/verdicts.md). ``None`` (default): the run
+        file's ``[variants]`` table, fitted here by least squares (one best fit each; in
+        ``result.json`` as ``model_variants``).
 
     Returns
     -------
@@ -340,6 +342,10 @@ def fit_run(
     figures += _posterior_figures(post, out)
     result = result_dict(run, problem, pf, post, rmse, figures, energy_warnings, title)
     result["model_adequacy"] = _adequacy(run, pf, progress)
+    if variants is None and run.variants is not None and run.variants.labels:
+        declared = _fit_variants(run, use_priors, ls_kw, progress)
+        result["model_variants"] = declared
+        variants = {label: v["values"] for label, v in declared.items()}
     apply_determined(result, problem.params, pf.result, post, variants)
     if _wants_fusion(run, fusion):
         _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress)
@@ -684,6 +690,43 @@ def _adequacy(run, pf, progress: bool) -> dict:
         units={o.name: o.unit for o in pf.problem.observations},
         conduction=run.model.conduction,
     )
+
+
+def _variant_problem(run, field: str, choice: str):
+    """The problem of the run with one ``[variants]`` choice applied."""
+    from .build import build_problem
+
+    if field == "convection":
+        run = dataclasses.replace(run, model=dataclasses.replace(run.model, convection=choice))
+    prob = build_problem(run)
+    if field == "noise":
+        noisy = [dataclasses.replace(o, noise=choice) for o in prob.observations]
+        prob = type(prob)(prob.predict, prob.physical_params, noisy, scene=prob.scene)
+    return prob
+
+
+def _fit_variants(run, use_priors: bool, ls_kw: Mapping[str, Any], progress: bool) -> dict:
+    """Each ``[variants]`` structure fitted by least squares as the run is: label →
+    ``{"field", "choice", "converged", "values"}`` (the physical parameters' best fits)."""
+    from .fit._problem import fit_problem
+
+    out = {}
+    for label, field, choice in run.variants.labels:
+        _stage(progress, f"variants: fitting {label}...")
+        t0 = perf_counter()
+        prob = _variant_problem(run, field, choice)
+        white = all(o.noise == "white" for o in prob.observations)
+        vf = fit_problem(prob, rounds=0 if white else 1, use_priors=use_priors, **ls_kw)
+        out[label] = {
+            "field": field,
+            "choice": choice,
+            "converged": bool(vf.result.converged),
+            "values": {
+                k: float(v) for k, v in vf.result.values.items() if k in prob.physical_params
+            },
+        }
+        _stage(progress, f"variants: {label} in {perf_counter() - t0:.1f} s")
+    return out
 
 
 def _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress) -> None:

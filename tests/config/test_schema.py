@@ -144,3 +144,39 @@ def test_nuts_needs_adaptation_and_no_walker_count(tmp_path):
         read_spec(tmp_path / "run.toml")
     (tmp_path / "run.toml").write_text(MINIMAL + "\n[mcmc]\nsampler = 'nuts'\nwalkers = 2\n")
     assert read_spec(tmp_path / "run.toml").mcmc.sampler == "nuts"
+
+
+def test_variants_table(tmp_path):
+    """[variants]: each entry one variant, in the file's order; absent, the settings (and so
+    run_sha256) are those of a run without the key."""
+    (tmp_path / "run.toml").write_text(MINIMAL)
+    plain = read_spec(tmp_path / "run.toml")
+    assert "variants" not in plain.settings and plain.variants.labels == ()
+    (tmp_path / "run.toml").write_text(
+        MINIMAL + '\n[variants]\nnoise = ["white"]\nconvection = ["simple", "forced_only"]\n'
+    )
+    spec = read_spec(tmp_path / "run.toml")
+    assert [(f, c) for _, f, c in spec.variants.labels] == [
+        ("noise", "white"),
+        ("convection", "simple"),
+        ("convection", "forced_only"),
+    ]
+    assert spec.settings["variants"] == {
+        "noise": ["white"],
+        "convection": ["simple", "forced_only"],
+    }
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('noise = ["red"]', r"expected an array of noise models: ar1, white; found 'red'"),
+        ('convection = ["simple", "simple"]', r"expected distinct convection models"),
+        ('noise = "white"', r"expected an array"),
+        ('conduction = ["slab"]', r"unknown key"),
+    ],
+)
+def test_variants_errors(tmp_path, line, message):
+    (tmp_path / "run.toml").write_text(MINIMAL + f"\n[variants]\n{line}\n")
+    with pytest.raises(RunFileError, match=message):
+        read_spec(tmp_path / "run.toml")

@@ -28,7 +28,7 @@ from ..config._objects import (
     _freeze,
 )
 from ..config._read import OutputSettings, read_spec
-from ..config._schema import FitSpec, MCMCSpec
+from ..config._schema import FitSpec, MCMCSpec, VariantsSpec
 from ..fit._params import Param
 from ._data import InputFile, RunData, _OnGrid, load_data
 from ._plausibility import check_plausibility
@@ -97,6 +97,10 @@ class Run(_OnGrid, _RunSource):
     rgb_sensors
         Visible cameras (``[[sensors]] kind = "rgb"``): each adds three channel observations
         ``<name>_r``/``_g``/``_b`` to :attr:`observations` and to the problem.
+    variants
+        The ``[variants]`` table (:class:`~invphys.config.VariantsSpec`): model structures
+        :func:`invphys.workflow.fit_run` refits for the ``structural`` verdict; ``None``
+        without one.
     """
 
     # path, settings, run_sha256, inputs, site (_RunSource); time ... sensors (_OnGrid); then:
@@ -108,6 +112,7 @@ class Run(_OnGrid, _RunSource):
     warnings: tuple[str, ...]
     videos: tuple[VideoSensor, ...] = ()
     rgb_sensors: tuple[RGBSensor, ...] = ()
+    variants: VariantsSpec | None = None
 
     @property
     def n_steps(self) -> int:
@@ -279,4 +284,5 @@ def _join(spec, data: RunData) -> Run:
         warnings=type(data.warnings)([*data.warnings, *plausible]),
         videos=spec.videos,
         rgb_sensors=spec.rgb_sensors,
+        variants=spec.variants,
     )

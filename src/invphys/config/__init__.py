@@ -37,6 +37,7 @@ from ._schema import RGBSensorSpec as RGBSensorSpec
 from ._schema import SensorSpec as SensorSpec
 from ._schema import SiteSpec as SiteSpec
 from ._schema import SurfaceSpec as SurfaceSpec
+from ._schema import VariantsSpec as VariantsSpec
 from ._schema import VideoSensorSpec as VideoSensorSpec
 
 __all__ = [
@@ -58,6 +59,7 @@ __all__ = [
     "NoiseSpec",
     "OutputSettings",
     "OutputSpec",
+    "VariantsSpec",
     "ParamSpec",
     "RGBSensor",
     "RGBSensorSpec",

@@ -72,6 +72,7 @@ from ._schema import (
     SensorSpec,
     SiteSpec,
     SurfaceSpec,
+    VariantsSpec,
     VideoSensorSpec,
     _name_is_identifier,
     as_timedelta,
@@ -138,6 +139,7 @@ class RunSpec:
     output: OutputSettings
     warnings: tuple[str, ...]
     ctx: _Ctx = dataclasses.field(repr=False, compare=False)
+    variants: VariantsSpec | None = None
 
 
 def read_spec(path: str | Path) -> RunSpec:
@@ -158,6 +160,7 @@ def read_spec(path: str | Path) -> RunSpec:
     mc_t = _section(ctx, root, "mcmc")
     mcmc = convert(mc_t, MCMCSpec)
     out = convert(_section(ctx, root, "output"), OutputSpec)
+    variants = convert(_section(ctx, root, "variants"), VariantsSpec)
     surf_tables = _surface_tables(ctx, raw_surfaces)
     sensor_tables = _sensor_tables(ctx, raw_sensors)
     names = tuple(n for n, _ in surf_tables)
@@ -175,6 +178,8 @@ def read_spec(path: str | Path) -> RunSpec:
         "mcmc": dataclasses.asdict(mcmc),
         "output": dataclasses.asdict(out),
     }
+    if variants.labels:  # only when declared: the settings (and run_sha256) of other runs
+        settings["variants"] = dataclasses.asdict(variants)
     if sensors_s["video"]:
         settings["video_sensors"] = sensors_s["video"]
     if sensors_s["rgb"]:
@@ -198,6 +203,7 @@ def read_spec(path: str | Path) -> RunSpec:
         mcmc=mcmc,
         output=OutputSettings((ctx.dir / out.dir).resolve()),
         warnings=tuple(ctx.warnings),
+        variants=variants,
         ctx=ctx,
     )
 

@@ -68,6 +68,7 @@ __all__ = [
     "SensorSpec",
     "SiteSpec",
     "SurfaceSpec",
+    "VariantsSpec",
     "VideoSensorSpec",
 ]
 
@@ -1307,6 +1308,60 @@ class MCMCSpec:
     )
 
     __rules__ = (_walkers_even, _burn_below_steps, _nuts_adapts)
+
+
+def _read_choices(choices: tuple[str, ...], what: str):
+    """A reader of an array of distinct strings, each one of ``choices``."""
+
+    def read(t: _Table, name: str, default: Any) -> list[str]:
+        v = t.take(name, "array", default)
+        if not all(isinstance(x, str) and x in choices for x in v):
+            bad = next(x for x in v if not (isinstance(x, str) and x in choices))
+            raise t.err(
+                name, value=v, expected=f"an array of {what}: {', '.join(choices)}", found=repr(bad)
+            )
+        if len(set(v)) != len(v):
+            raise t.err(name, value=v, expected=f"distinct {what}", found="a repeated one")
+        return list(v)
+
+    return read
+
+
+@dataclasses.dataclass(frozen=True)
+class VariantsSpec:
+    """``[variants]``: model structures refitted to the same data for the ``structural``
+    verdict (docs/verdicts.md). Each entry is one variant: the run with that one choice
+    changed, fitted by least squares as the run is (MAP with the same priors); a parameter
+    the structures (this fit and every variant) spread over more than its 90 % interval's
+    width is ``determined: false`` (``structural``). Each variant costs one more best fit."""
+
+    noise: list = key(
+        "array",
+        "noise models: each a variant with every log sensor's noise model replaced (`white`, "
+        "`ar1`); the noise model is part of the structure",
+        [],
+        type_doc="array of strings",
+        default_doc="none",
+        reader=_read_choices(NOISE_MODELS, "noise models"),
+    )
+    convection: list = key(
+        "array",
+        "convection models: each a variant with `[model] convection` replaced (`flat_plate`, "
+        "`simple`, `forced_only`)",
+        [],
+        type_doc="array of strings",
+        default_doc="none",
+        reader=_read_choices(tuple(sorted(CONVECTION_MODELS)), "convection models"),
+    )
+
+    @property
+    def labels(self) -> tuple[tuple[str, str, str], ...]:
+        """``(label, field, choice)`` of every variant, in the file's order."""
+        return tuple(
+            (f'{field} = "{c}"', field, c)
+            for field in ("noise", "convection")
+            for c in getattr(self, field)
+        )
 
 
 @dataclasses.dataclass(frozen=True)

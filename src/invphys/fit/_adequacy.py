@@ -59,13 +59,18 @@ __all__ = [
     "Adequacy",
     "AdequacyTest",
     "OffsetVariant",
+    "SensorResiduals",
+    "adequacy_verdict",
     "correlation_time",
+    "cumulative_periodogram",
     "holm",
     "ljung_box",
     "model_adequacy",
+    "offset_step",
     "offset_variant",
     "raw_residuals",
     "runs_test",
+    "unit_offset_rows",
     "whitened_residuals",
 ]
 
@@ -153,6 +158,45 @@ def runs_test(x, cutoff: float = 0.0) -> tuple[float, float, int]:
     var = 2.0 * n1 * n2 * (2.0 * n1 * n2 - n) / (n * n * (n - 1.0))
     z = (runs - mu) / math.sqrt(var)
     return float(z), float(2.0 * stats.norm.sf(abs(z))), runs
+
+
+def cumulative_periodogram(x) -> tuple[float, float, int]:
+    """Bartlett's cumulative-periodogram test of whiteness (Durbin's form [4]_).
+
+    For white noise the normalised cumulative periodogram
+    :math:`C_k = \\sum_{j \\le k} I(f_j) / \\sum_{j \\le m} I(f_j)`, ``k = 1 … m − 1`` at the
+    Fourier frequencies ``f_j = j/n`` (``m = ⌊(n − 1)/2⌋``), is distributed as the order
+    statistics of ``m − 1`` uniform variates; the statistic is their Kolmogorov–Smirnov
+    distance from the uniform, with its exact p-value (:func:`scipy.stats.kstest`). Power
+    left at low frequencies — a slow misfit that an AR(1) model only partly absorbed —
+    makes ``C_k`` rise early.
+
+    Parameters
+    ----------
+    x
+        The series, shape ``(n,)`` (demeaned here), ``n ≥ 7``.
+
+    Returns
+    -------
+    ``(D, p_value, m − 1)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d, p, k = cumulative_periodogram(np.random.default_rng(0).normal(size=501))
+    >>> k, bool(p > 0.05)
+    (249, True)
+    """
+    d = np.asarray(x, dtype=float)
+    d = d - d.mean()
+    n = d.size
+    m = (n - 1) // 2
+    if m < 3:
+        raise ValueError(f"cumulative_periodogram: needs at least 7 samples; got {n}")
+    power = np.abs(np.fft.rfft(d)[1 : m + 1]) ** 2
+    c = np.cumsum(power) / power.sum()
+    res = stats.kstest(c[:-1], "uniform")
+    return float(res.statistic), float(res.pvalue), m - 1
 
 
 def holm(p_values) -> np.ndarray:
@@ -286,15 +330,7 @@ def offset_variant(
     r, a = _whitened_rows(problem, res, raw, names)
     jac = np.nan_to_num(np.asarray(res.jacobian, dtype=float))
     p = jac.shape[1]
-    a_full = np.zeros((jac.shape[0], len(names)))
-    a_full[: a.shape[0]] = a
-    prec = np.diag([1.0 / float(offset_sd[n]) ** 2 for n in names])
-    h = np.block([[jac.T @ jac, -jac.T @ a_full], [-a_full.T @ jac, a_full.T @ a_full + prec]])
-    g = np.concatenate([np.zeros(p), a.T @ r])
-    h_inv = np.linalg.pinv(h, rcond=1e-12)
-    step = h_inv @ g
-    delta, c = step[:p], step[p:]
-    gain = 0.5 * float(c @ (a.T @ r)) + 0.5 * float(c @ prec @ c)
+    delta, c, gain, h_inv = offset_step(jac, r, a, [float(offset_sd[n]) for n in names])
     redchi = float(res.redchi) if math.isfinite(res.redchi) and res.covariance_scaled else 1.0
     sd = np.sqrt(np.clip(np.diag(h_inv), 0.0, None) * redchi)
     values = {k: float(res.values[k]) for k in problem.physical_params}
@@ -314,6 +350,50 @@ def offset_variant(
     )
 
 
+def offset_step(jac, r, a, prior_sd) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """The offset variant's Gauss–Newton step from a best fit (:func:`offset_variant`).
+
+    Parameters
+    ----------
+    jac
+        ``(m, p)`` whitened Jacobian of the best fit's residual rows (prior rows after the
+        data rows), in any parametrisation of the ``p`` parameters.
+    r
+        ``(n,)`` whitened data rows, ``n ≤ m`` (the first ``n`` rows of ``jac``).
+    a
+        ``(n, k)`` each offset's whitened unit column (:func:`unit_offset_rows`).
+    prior_sd
+        ``(k,)`` prior sd of each offset. [the sensor's unit]
+
+    Returns
+    -------
+    ``(delta, c, gain, h_inv)``: the parameters' step, the offsets, the log-likelihood gain
+    ``½ cᵀ Aᵀ r + ½ cᵀ S⁻² c`` and the inverse of the augmented normal matrix (offsets
+    last).
+    """
+    jac = np.asarray(jac, dtype=float)
+    r = np.asarray(r, dtype=float)
+    a = np.asarray(a, dtype=float).reshape(r.shape[0], -1)
+    p = jac.shape[1]
+    a_full = np.zeros((jac.shape[0], a.shape[1]))
+    a_full[: a.shape[0]] = a
+    prec = np.diag(1.0 / np.asarray(prior_sd, dtype=float) ** 2)
+    h = np.block([[jac.T @ jac, -jac.T @ a_full], [-a_full.T @ jac, a_full.T @ a_full + prec]])
+    g = np.concatenate([np.zeros(p), a.T @ r])
+    h_inv = np.linalg.pinv(h, rcond=1e-12)
+    step = h_inv @ g
+    delta, c = step[:p], step[p:]
+    gain = 0.5 * float(c @ (a.T @ r)) + 0.5 * float(c @ prec @ c)
+    return delta, c, gain, h_inv
+
+
+def unit_offset_rows(rho: float, starts, scale: float) -> np.ndarray:
+    """A unit offset's whitened rows: ``1 − ρ`` inside a segment, ``√(1 − ρ²)`` at a
+    segment start, over the residual scale (``ρ = 0``: white errors). [1/the unit]"""
+    s = np.asarray(starts, dtype=bool)
+    return np.where(s, math.sqrt(1.0 - rho * rho), 1.0 - rho) / scale
+
+
 def _whitened_rows(problem: Problem, res, raw: Mapping[str, np.ndarray], names):
     """The least-squares residual rows of the best fit (as :meth:`Problem.residuals` makes
     them, with the ρ the fit held) and each named sensor's whitened unit offset."""
@@ -326,13 +406,13 @@ def _whitened_rows(problem: Problem, res, raw: Mapping[str, np.ndarray], names):
             rho = float(res.values[f"rho_{o.name}"])
             e_prev = np.concatenate([[0.0], e[:-1]])
             w = np.where(starts, math.sqrt(1 - rho * rho) * e, e - rho * e_prev)
-            unit = np.where(starts, math.sqrt(1 - rho * rho), 1.0 - rho)
+            unit = unit_offset_rows(rho, starts, scale)
         else:
-            w, unit = e, np.ones_like(e)
+            w, unit = e, np.full(e.shape, 1.0 / scale)
         r_parts.append(w[m] / scale)
         col = np.zeros((int(m.sum()), len(names)))
         if o.name in names:
-            col[:, names.index(o.name)] = unit[m] / scale
+            col[:, names.index(o.name)] = unit[m]
         a_cols.append(col)
     return np.concatenate(r_parts), np.concatenate(a_cols)
 
@@ -425,20 +505,71 @@ def model_adequacy(
     problem = pf.problem
     raw = raw_residuals(problem, pf.values)
     white = whitened_residuals(problem, pf.values, raw)
-    rows: list[dict] = []
+    off = offset_variant(pf, offset_sd, raw) if offset_sd else None
+    sensors = []
     for o in problem.observations:
-        w = white[o.name]
+        lag1 = pf.rho[o.name] if o.noise == "ar1" else estimate_ar1(raw[o.name], o.mask)[1]
+        sensors.append(SensorResiduals(o.name, white[o.name], o.noise, float(lag1), o.values.size))
+    return adequacy_verdict(sensors, dt, off, alpha=alpha)
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorResiduals:
+    """What the adequacy tests need of one sensor's best-fit residuals.
+
+    Attributes
+    ----------
+    name
+        The sensor.
+    white
+        Its whitened residuals, valid samples only (:func:`whitened_residuals`). [-]
+    noise
+        ``"ar1"`` or ``"white"``.
+    lag1
+        The lag-1 correlation of its raw residuals (the fitted ρ for AR(1) errors). [-]
+    n_steps
+        The steps of its series, masked ones included (the window is ``n_steps × dt``).
+    """
+
+    name: str
+    white: np.ndarray
+    noise: str
+    lag1: float
+    n_steps: int
+
+
+def adequacy_verdict(
+    sensors, dt: float, off: OffsetVariant | None = None, *, alpha: float = ALPHA
+) -> Adequacy:
+    """The combined verdict from each sensor's whitened residuals and the offset variant
+    (module docstring; :func:`model_adequacy` from a best fit).
+
+    Parameters
+    ----------
+    sensors
+        :class:`SensorResiduals`, one per sensor.
+    dt
+        The step of the observed series. [s]
+    off
+        The offset variant, or ``None``.
+    alpha
+        Family-wise level of the Holm-adjusted tests.
+    """
+    rows: list[dict] = []
+    for s in sensors:
+        w = np.asarray(s.white, dtype=float)
         n = w.size
-        m = 1 if o.noise == "ar1" else 0
+        m = 1 if s.noise == "ar1" else 0
         lags = min(20, n // 5)
         if lags - m >= 1:
             q, p, _ = ljung_box(w, lags, m)
-            rows.append(dict(test="ljung_box", sensor=o.name, statistic=q, df=lags - m, p=p))
+            rows.append(dict(test="ljung_box", sensor=s.name, statistic=q, df=lags - m, p=p))
         z, p, _ = runs_test(w)
-        rows.append(dict(test="runs", sensor=o.name, statistic=z, df=None, p=p))
-    off = None
-    if offset_sd:
-        off = offset_variant(pf, offset_sd, raw)
+        rows.append(dict(test="runs", sensor=s.name, statistic=z, df=None, p=p))
+        if n >= 7:
+            d, p, _ = cumulative_periodogram(w)
+            rows.append(dict(test="periodogram", sensor=s.name, statistic=d, df=None, p=p))
+    if off is not None:
         rows.append(
             dict(
                 test="offset",
@@ -466,12 +597,11 @@ def model_adequacy(
                 passed=ok,
             )
         )
-    for o in problem.observations:
-        lag1 = pf.rho[o.name] if o.noise == "ar1" else estimate_ar1(raw[o.name], o.mask)[1]
-        tau = correlation_time(float(lag1), dt)
-        limit = min(SLOW_SECONDS, SLOW_FRACTION * o.values.size * dt)
+    for s in sensors:
+        tau = correlation_time(float(s.lag1), dt)
+        limit = min(SLOW_SECONDS, SLOW_FRACTION * s.n_steps * dt)
         tests.append(
-            AdequacyTest("slow_misfit", o.name, tau, None, None, None, limit, not tau > limit)
+            AdequacyTest("slow_misfit", s.name, tau, None, None, None, limit, not tau > limit)
         )
     return Adequacy(
         adequate=all(t.passed for t in tests), tests=tuple(tests), offset=off, alpha=alpha
