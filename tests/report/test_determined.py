@@ -182,3 +182,31 @@ def test_fusion_does_not_call_an_undetermined_parameter_resolved():
     out = _unresolve(s, {"albedo": "x", "convection_scale": "y"})
     assert "resolved (" not in out and "that degeneracy is gone, but albedo" in out
     assert _unresolve(s, {"r_value": "z"}) == s
+
+
+def test_no_interval():
+    assert _codes({"ci90": None, "at_bound": False}, P) == ["no_interval"]
+    # another reason already explains it: no second word for the missing interval
+    assert _codes({"ci90": None, "at_bound": True}, P, best=1.0) == ["at_bound"]
+
+
+def test_at_a_bound_gives_the_posterior_intervals_instead(fitted):
+    """With a posterior, the conditional sentence gives the others' posterior intervals."""
+    import copy
+    from types import SimpleNamespace
+
+    r, fit = fitted
+    r = copy.deepcopy(r)
+    params = {
+        "a": Param(1.0, lower=0.1, upper=10.0),
+        "b": Param(1.5, lower=0.1, upper=10.0),
+        "c": Param(0.5, lower=0.35, upper=2.0),
+    }
+    r["parameters"]["a"]["ci90"] = [1.5, 2.5]
+    r["parameters"]["b"]["ci90"] = [1.25, 3.75]
+    apply_determined(r, params, fit, post=SimpleNamespace(samples={}))
+    (conditional,) = [s for s in r["identifiability"]["statements"] if "conditional on" in s]
+    assert conditional.startswith("c sits at a bound")
+    assert "the intervals in the table are the posterior's" in conditional
+    assert "a [1.5, 2.5]" in conditional and "b [1.25, 3.75]" in conditional
+    assert "[mcmc] enabled = true" not in conditional

@@ -15,6 +15,10 @@ innovations :math:`(e_t - \\rho e_{t-1})/(\\sigma\\sqrt{1-\\rho^2})`, for white 
   of one sign means a structured, slow misfit; the normal approximation
   :math:`z = (R - \\mu_R)/\\sigma_R`, :math:`\\mu_R = 2n_+n_-/n + 1`,
   :math:`\\sigma_R^2 = 2n_+n_-(2n_+n_- - n)/(n^2(n-1))`, two-sided.
+- **Cumulative periodogram** (Bartlett's test, Durbin's form [4]_): the Kolmogorov–Smirnov
+  distance of the normalised cumulative periodogram from the uniform that white noise
+  gives, exact p-value; it sees power left at low frequencies (a slow misfit the AR(1)
+  model only partly absorbed), which the 20 lags of Ljung–Box dilute.
 - **Offset variant**: each sensor's calibration offset freed with a Gaussian prior (mean 0
   about the configured offset, sd = the instrument's stated accuracy) and the fit repeated
   from the best fit; the likelihood-ratio statistic :math:`2\\Delta\\log L` is referred to
@@ -38,6 +42,8 @@ References
    population," *Ann. Math. Statist.* 11(2), 147–162, 1940.
 .. [3] S. Holm, "A simple sequentially rejective multiple test procedure," *Scand. J.
    Statist.* 6(2), 65–70, 1979.
+.. [4] J. Durbin, "Tests for serial correlation in regression analysis based on the
+   periodogram of least-squares residuals," *Biometrika* 56(1), 1–15, 1969.
 """
 
 from __future__ import annotations
@@ -458,8 +464,8 @@ class Adequacy:
     adequate
         No Holm-adjusted p-value below :data:`ALPHA`, no slow misfit.
     tests
-        Every test, in order: per sensor Ljung–Box, runs, slow misfit; then the offset
-        variant.
+        Every test, in order: per sensor Ljung–Box, runs, cumulative periodogram; then the
+        offset variant; then each sensor's slow misfit.
     offset
         The offset variant, when fitted.
     alpha

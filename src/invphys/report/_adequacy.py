@@ -63,6 +63,11 @@ def _describe(t, offset, units: Mapping[str, str]) -> str:
         )
     if t.test == "runs":
         return f"runs test on the signs of {t.sensor}'s whitened residuals: z = {_g(t.statistic)}"
+    if t.test == "periodogram":
+        return (
+            f"cumulative periodogram of {t.sensor}'s whitened residuals (Bartlett): "
+            f"KS distance {_g(t.statistic)} from white noise's"
+        )
     if t.test == "slow_misfit":
         return (
             f"{t.sensor}'s residual correlation time {_hours(t.statistic)} (limit "

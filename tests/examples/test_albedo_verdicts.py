@@ -1,0 +1,100 @@
+"""Plain run files on real days (issue 18): no albedo whose 90 % interval misses the
+radiometers' value is called determined, and the report opens with the misfit when the
+adequacy tests find one.
+
+The measured albedo is independent of every fit: the median of SW↑/SW↓ over the day's
+records with SW↓ > 200 W m⁻² (:func:`invphys.demo.measured_albedo`), from the station
+files embedded in invphys (SURFRAD Alamosa 2016-01-01 — ``examples/your-own-csv``
+re-expresses the same day — and BSRN Payerne 2016-06-23). Each run is
+:func:`invphys.workflow.fit_run` without MCMC (the Laplace intervals), the run file as
+shipped (Payerne at 15-min steps instead of 5, for time).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from invphys import load_run
+from invphys.demo import measured_albedo
+from invphys.io import read_bsrn, read_surfrad
+from invphys.workflow import fit_run
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+# each a full best fit (and its [variants] and fusion refits): 1-5 min on a loaded 2-core CPU
+pytestmark = pytest.mark.slow
+
+
+def _alamosa():
+    return measured_albedo(read_surfrad())
+
+
+def _payerne():
+    df = read_bsrn()
+    return measured_albedo(df.loc["2016-06-23"])
+
+
+CASES = {
+    "surfrad-alamosa": ("surfrad-alamosa/run.toml", _alamosa, None),
+    "your-own-csv": ("your-own-csv/run.toml", _alamosa, None),
+    "payerne-bsrn": (
+        "payerne-bsrn/run.toml",
+        _payerne,
+        ('time_step = "5min"', 'time_step = "15min"'),
+    ),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def fitted(request, tmp_path_factory):
+    rel, measured, edit = CASES[request.param]
+    path = EXAMPLES / rel
+    tmp = tmp_path_factory.mktemp(request.param)
+    if edit is not None:
+        text = path.read_text(encoding="utf-8")
+        assert edit[0] in text
+        for other in path.parent.glob("*.csv"):
+            (tmp / other.name).write_bytes(other.read_bytes())
+        path = tmp / "run.toml"
+        path.write_text(text.replace(*edit), encoding="utf-8")
+    run = load_run(path)
+    out = fit_run(run, tmp / "out", mcmc=False, progress=False)
+    files = {f: (tmp / "out" / f).read_text(encoding="utf-8") for f in FILES}
+    return request.param, out.result, files, measured()
+
+
+FILES = ("report.md", "report.html", "result.json")
+REPRS = (r"mappingproxy", r"\b[A-Z][A-Za-z0-9]*\([a-z_]+=", r"<function ", r"\{'")
+
+
+def test_an_albedo_that_misses_the_radiometers_is_not_determined(fitted, check_result_schema):
+    name, result, _, measured = fitted
+    check_result_schema(result)
+    albedo = result["parameters"]["albedo"]
+    lo, hi = albedo["ci90"]
+    covers = lo <= measured <= hi
+    print(
+        f"\n{name}: albedo {albedo['value']:.3f} [{lo:.3f}, {hi:.3f}], measured {measured:.3f}, "
+        f"determined {albedo['determined']} {albedo['reasons']}"
+    )
+    assert covers or (albedo["determined"] is False and albedo["reasons"]), albedo
+
+
+def test_the_report_opens_with_the_misfit(fitted):
+    _, result, files, _ = fitted
+    summary = files["report.md"].split("## Summary", 1)[1].strip().split("\n\n", 1)[0]
+    failed = result["model_adequacy"]["verdict"] == "not adequate"
+    assert summary.startswith("The model does not describe these data") is failed
+    if failed:
+        for t in result["model_adequacy"]["tests"]:
+            if not t["passed"]:
+                assert t["description"] in summary or t["test"] == "offset", t
+
+
+def test_no_reprs_or_dict_dumps(fitted):
+    for f, text in fitted[2].items():
+        for pattern in REPRS:
+            assert not re.search(pattern, text), (f, pattern, re.search(pattern, text))
