@@ -346,6 +346,8 @@ def fit_run(
         declared = _fit_variants(run, use_priors, ls_kw, progress)
         result["model_variants"] = declared
         variants = {label: v["values"] for label, v in declared.items()}
+        if run.variants.stacking:
+            _add_stacking(result, run, pf, declared, {"use_priors": use_priors, **ls_kw}, progress)
     apply_determined(result, problem.params, pf.result, post, variants)
     if _wants_fusion(run, fusion):
         _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress)
@@ -717,6 +719,7 @@ def _fit_variants(run, use_priors: bool, ls_kw: Mapping[str, Any], progress: boo
         prob = _variant_problem(run, field, choice)
         white = all(o.noise == "white" for o in prob.observations)
         vf = fit_problem(prob, rounds=0 if white else 1, use_priors=use_priors, **ls_kw)
+        free = [k for k in vf.result.free if k in prob.physical_params]
         out[label] = {
             "field": field,
             "choice": choice,
@@ -724,9 +727,55 @@ def _fit_variants(run, use_priors: bool, ls_kw: Mapping[str, Any], progress: boo
             "values": {
                 k: float(v) for k, v in vf.result.values.items() if k in prob.physical_params
             },
+            "stderr": {k: float(vf.result.stderr[k]) for k in free},
         }
         _stage(progress, f"variants: {label} in {perf_counter() - t0:.1f} s")
     return out
+
+
+def _add_stacking(result, run, pf, declared: Mapping, fit_kw: Mapping, progress: bool) -> None:
+    """Stacking weights of this fit and the declared variants (blocked cross-validation),
+    and each shared parameter's model-averaged interval (``parameters.<name>.averaged``)."""
+    from .build import build_problem
+    from .fit._adequacy import correlation_time
+    from .fit._stacking import mixture_interval, stack
+
+    dt = run.model.time_step_seconds
+    tau = max([correlation_time(float(r), dt) for r in pf.rho.values()] or [0.0])
+    problems = {"this fit": build_problem(run)}
+    for label, v in declared.items():
+        problems[label] = _variant_problem(run, v["field"], v["choice"])
+    _stage(progress, f"stacking: {len(problems)} structures, blocked cross-validation...")
+    t0 = perf_counter()
+    st = stack(problems, dt, tau, fit_kw)
+    if st is None:
+        result["warnings"].append(
+            "stacking: the series is too short for two held-out blocks of 3 correlation "
+            f"times ({tau / 3600:.1f} h) and 2 h; no model weights"
+        )
+        return
+    _stage(progress, f"stacking: {len(st.block_hours)} blocks in {perf_counter() - t0:.1f} s")
+    result["stacking"] = {
+        "weights": {k: float(w) for k, w in zip(st.labels, st.weights, strict=True)},
+        "weights_ci90": {
+            k: [float(a), float(b)] for k, (a, b) in zip(st.labels, st.weights_ci90, strict=True)
+        },
+        "block_hours": list(st.block_hours),
+        "correlation_time_s": float(tau),
+    }
+    fits = [
+        (pf.result.values, pf.result.stderr),
+        *((v["values"], v["stderr"]) for v in declared.values()),
+    ]
+    for name, entry in result["parameters"].items():
+        if entry.get("fixed") or not all(name in se for _, se in fits):
+            continue
+        means = [float(vals[name]) for vals, _ in fits]
+        sds = [float(se[name]) for _, se in fits]
+        if not all(np.isfinite(sds)):
+            continue
+        med, lo, hi = mixture_interval(means, sds, st.weights)
+        entry["averaged"] = {"median": med, "ci90": [lo, hi]}
 
 
 def _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress) -> None:

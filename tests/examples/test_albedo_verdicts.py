@@ -2,10 +2,14 @@
 radiometers' value is called determined, and the report opens with the misfit when the
 adequacy tests find one.
 
-The measured albedo is independent of every fit: the median of SW↑/SW↓ over the day's
-records with SW↓ > 200 W m⁻² (:func:`invphys.demo.measured_albedo`), from the station
-files embedded in invphys (SURFRAD Alamosa 2016-01-01 — ``examples/your-own-csv``
-re-expresses the same day — and BSRN Payerne 2016-06-23). Each run is
+The measured albedo is independent of every fit: the least-squares slope through the
+origin of the radiometers' SW↑ on SW↓ over the day (the constant albedo that a model
+``SW↑ = albedo × SW↓`` with white errors implies — the quantity a constant-albedo fit
+estimates; as tests/test_payerne.py), from the station files embedded in invphys (SURFRAD
+Alamosa 2016-01-01 — ``examples/your-own-csv`` re-expresses the same day — and BSRN
+Payerne 2016-06-23). At Alamosa it equals the median of SW↑/SW↓ above 200 W m⁻²
+(0.184, :func:`invphys.demo.measured_albedo`); at Payerne, where the grass albedo varies
+with the sun (hourly medians 0.197–0.268), the two differ (0.212 and 0.222). Each run is
 :func:`invphys.workflow.fit_run` without MCMC (the Laplace intervals), the run file as
 shipped (Payerne at 15-min steps instead of 5, for time).
 """
@@ -15,10 +19,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from invphys import load_run
-from invphys.demo import measured_albedo
 from invphys.io import read_bsrn, read_surfrad
 from invphys.workflow import fit_run
 
@@ -28,13 +32,19 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 pytestmark = pytest.mark.slow
 
 
+def _through_origin(df) -> float:
+    x = np.clip(df["shortwave_down"].to_numpy(dtype=float), 0.0, None)
+    y = df["shortwave_up"].to_numpy(dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    return float(np.sum(x[ok] * y[ok]) / np.sum(x[ok] ** 2))
+
+
 def _alamosa():
-    return measured_albedo(read_surfrad())
+    return _through_origin(read_surfrad())
 
 
 def _payerne():
-    df = read_bsrn()
-    return measured_albedo(df.loc["2016-06-23"])
+    return _through_origin(read_bsrn().loc["2016-06-23"])
 
 
 CASES = {

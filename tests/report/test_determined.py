@@ -210,3 +210,14 @@ def test_at_a_bound_gives_the_posterior_intervals_instead(fitted):
     assert "the intervals in the table are the posterior's" in conditional
     assert "a [1.5, 2.5]" in conditional and "b [1.25, 3.75]" in conditional
     assert "[mcmc] enabled = true" not in conditional
+
+
+def test_the_model_averaged_interval_beside_this_fit(fitted):
+    import copy
+
+    r, _ = fitted
+    r = copy.deepcopy(r)
+    r["parameters"]["a"]["averaged"] = {"median": 2.25, "ci90": [1.5, 3.5]}
+    md = format_report(r).to_markdown()
+    row = next(line for line in md.splitlines() if line.startswith("| a |"))
+    assert "model-averaged (stacking) 2.25 [1.5, 3.5]" in row

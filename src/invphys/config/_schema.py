@@ -1353,6 +1353,15 @@ class VariantsSpec:
         default_doc="none",
         reader=_read_choices(tuple(sorted(CONVECTION_MODELS)), "convection models"),
     )
+    stacking: bool = key(
+        "bool",
+        "also weigh this fit and the variants by stacking of blocked cross-validation "
+        "predictive densities (Yao et al. 2018; held-out blocks of ≥ 3 correlation times and "
+        "≥ 2 h, one correlation time dropped either side, each structure refitted per block): "
+        "the weights in `result.json` `stacking` and each shared parameter's model-averaged "
+        "interval as `parameters.<name>.averaged`; costs (structures × blocks) more best fits",
+        False,
+    )
 
     @property
     def labels(self) -> tuple[tuple[str, str, str], ...]:

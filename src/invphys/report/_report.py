@@ -132,6 +132,11 @@ def _estimates_table(result: dict) -> tuple[list[str], list[list[str]]]:
         if p.get("determined") is False:
             codes = [str(_REASON_WORDS.get(c, c)) for c in p.get("reasons") or []]
             notes.append("NOT DETERMINED" + (f" ({', '.join(codes)})" if codes else ""))
+        avg = p.get("averaged")
+        if avg:
+            notes.append(
+                f"model-averaged (stacking) {_fmt(avg['median'])} {_interval(avg['ci90'])}"
+            )
         row = [
             name,
             _fmt(p.get("value")),
