@@ -221,9 +221,10 @@ def mixture_interval(means, sds, weights, level: float = 0.9) -> tuple[float, fl
     keep = (w > 0) & np.isfinite(mu) & np.isfinite(sd) & (sd > 0)
     mu, sd, w = mu[keep], sd[keep], w[keep] / w[keep].sum()
 
-    def q(p):
+    def q(p) -> float:
         lo, hi = float(np.min(mu - 10 * sd)), float(np.max(mu + 10 * sd))
-        return optimize.brentq(lambda x: float(w @ stats.norm.cdf(x, mu, sd)) - p, lo, hi)
+        x = optimize.brentq(lambda x: float(w @ stats.norm.cdf(x, mu, sd)) - p, lo, hi)
+        return float(x)  # pyright: ignore[reportArgumentType]
 
     tail = (1.0 - level) / 2
     return q(0.5), q(tail), q(1.0 - tail)
