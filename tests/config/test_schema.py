@@ -164,6 +164,7 @@ def test_variants_table(tmp_path):
     assert spec.settings["variants"] == {
         "noise": ["white"],
         "convection": ["simple", "forced_only"],
+        "stacking": False,
     }
 
 
