@@ -7,6 +7,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy import stats
 from statsmodels.sandbox.stats.runs import runstest_1samp
 from statsmodels.stats.diagnostic import acorr_ljungbox
 from statsmodels.stats.multitest import multipletests
@@ -14,6 +15,7 @@ from statsmodels.stats.multitest import multipletests
 from invphys.fit import Normal, Observation, Param, Problem, fit_problem, least_squares
 from invphys.fit._adequacy import (
     correlation_time,
+    cumulative_periodogram,
     holm,
     ljung_box,
     model_adequacy,
@@ -121,7 +123,13 @@ def verdicts():
 def test_correct_model_is_adequate(verdicts):
     v = verdicts["correct"]
     assert v.adequate, v.failed
-    assert {t.test for t in v.tests} == {"ljung_box", "runs", "offset", "slow_misfit"}
+    assert {t.test for t in v.tests} == {
+        "ljung_box",
+        "runs",
+        "periodogram",
+        "offset",
+        "slow_misfit",
+    }
     lb = next(t for t in v.tests if t.test == "ljung_box")
     assert lb.df == 20 - 1  # lags min(20, n/5) less the AR(1) ρ
 
@@ -180,3 +188,14 @@ def test_offset_step_matches_a_nonlinear_refit():
     for k in "ab":
         assert abs(off.values[k] - float(ref.values[k])) < 1.645 * off.stderr[k]
     assert off.delta_log_likelihood > 2
+
+
+def test_cumulative_periodogram_by_its_null_and_a_slow_wave():
+    """White noise: the p-values are uniform (KS over 400 series); a slow wave the AR(1)
+    whitening left behind is rejected."""
+    rng = np.random.default_rng(4)
+    p = [cumulative_periodogram(rng.normal(size=144))[1] for _ in range(400)]
+    assert stats.kstest(p, "uniform").pvalue > 0.01
+    t = np.arange(144)
+    slow = rng.normal(size=144) + 1.5 * np.sin(2 * np.pi * t / 72.0)  # half its power in one bin
+    assert cumulative_periodogram(slow)[1] < 1e-3
