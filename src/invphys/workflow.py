@@ -310,7 +310,9 @@ def fit_run(
     variants
         Model-structure variants fitted to the same data: label → ``{parameter: best
         fit}``. A parameter they move by more than its interval's width is not determined
-        (``reason`` in ``result.json``; docs/verdicts.md).
+        (``reason`` in ``result.json``; docs/verdicts.md). ``None`` (default): the run
+        file's ``[variants]`` table, fitted here by least squares (one best fit each; in
+        ``result.json`` as ``model_variants``).
 
     Returns
     -------
@@ -344,6 +346,12 @@ def fit_run(
     figures += _posterior_figures(post, out)
     result = result_dict(run, problem, pf, post, rmse, figures, energy_warnings, title)
     result["model_adequacy"] = _adequacy(run, pf, progress)
+    if variants is None and run.variants is not None and run.variants.labels:
+        declared = _fit_variants(run, use_priors, ls_kw, progress)
+        result["model_variants"] = declared
+        variants = {label: v["values"] for label, v in declared.items()}
+        if run.variants.stacking:
+            _add_stacking(result, run, pf, declared, {"use_priors": use_priors, **ls_kw}, progress)
     apply_determined(result, problem.params, pf.result, post, variants)
     if _wants_fusion(run, fusion):
         _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress)
@@ -769,6 +777,90 @@ def _adequacy(run, pf, progress: bool) -> dict:
         units={o.name: o.unit for o in pf.problem.observations},
         conduction=run.model.conduction,
     )
+
+
+def _variant_problem(run, field: str, choice: str):
+    """The problem of the run with one ``[variants]`` choice applied."""
+    from .build import build_problem
+
+    if field == "convection":
+        run = dataclasses.replace(run, model=dataclasses.replace(run.model, convection=choice))
+    prob = build_problem(run)
+    if field == "noise":
+        noisy = [dataclasses.replace(o, noise=choice) for o in prob.observations]
+        prob = type(prob)(prob.predict, prob.physical_params, noisy, scene=prob.scene)
+    return prob
+
+
+def _fit_variants(run, use_priors: bool, ls_kw: Mapping[str, Any], progress: bool) -> dict:
+    """Each ``[variants]`` structure fitted by least squares as the run is: label →
+    ``{"field", "choice", "converged", "values"}`` (the physical parameters' best fits)."""
+    from .fit._problem import fit_problem
+
+    out = {}
+    for label, field, choice in run.variants.labels:
+        _stage(progress, f"variants: fitting {label}...")
+        t0 = perf_counter()
+        prob = _variant_problem(run, field, choice)
+        white = all(o.noise == "white" for o in prob.observations)
+        vf = fit_problem(prob, rounds=0 if white else 1, use_priors=use_priors, **ls_kw)
+        free = [k for k in vf.result.free if k in prob.physical_params]
+        out[label] = {
+            "field": field,
+            "choice": choice,
+            "converged": bool(vf.result.converged),
+            "values": {
+                k: float(v) for k, v in vf.result.values.items() if k in prob.physical_params
+            },
+            "stderr": {k: float(vf.result.stderr[k]) for k in free},
+        }
+        _stage(progress, f"variants: {label} in {perf_counter() - t0:.1f} s")
+    return out
+
+
+def _add_stacking(result, run, pf, declared: Mapping, fit_kw: Mapping, progress: bool) -> None:
+    """Stacking weights of this fit and the declared variants (blocked cross-validation),
+    and each shared parameter's model-averaged interval (``parameters.<name>.averaged``)."""
+    from .build import build_problem
+    from .fit._adequacy import correlation_time
+    from .fit._stacking import mixture_interval, stack
+
+    dt = run.model.time_step_seconds
+    tau = max([correlation_time(float(r), dt) for r in pf.rho.values()] or [0.0])
+    problems = {"this fit": build_problem(run)}
+    for label, v in declared.items():
+        problems[label] = _variant_problem(run, v["field"], v["choice"])
+    _stage(progress, f"stacking: {len(problems)} structures, blocked cross-validation...")
+    t0 = perf_counter()
+    st = stack(problems, dt, tau, fit_kw)
+    if st is None:
+        result["warnings"].append(
+            "stacking: the series is too short for two held-out blocks of 3 correlation "
+            f"times ({tau / 3600:.1f} h) and 2 h; no model weights"
+        )
+        return
+    _stage(progress, f"stacking: {len(st.block_hours)} blocks in {perf_counter() - t0:.1f} s")
+    result["stacking"] = {
+        "weights": {k: float(w) for k, w in zip(st.labels, st.weights, strict=True)},
+        "weights_ci90": {
+            k: [float(a), float(b)] for k, (a, b) in zip(st.labels, st.weights_ci90, strict=True)
+        },
+        "block_hours": list(st.block_hours),
+        "correlation_time_s": float(tau),
+    }
+    fits = [
+        (pf.result.values, pf.result.stderr),
+        *((v["values"], v["stderr"]) for v in declared.values()),
+    ]
+    for name, entry in result["parameters"].items():
+        if entry.get("fixed") or not all(name in se for _, se in fits):
+            continue
+        means = [float(vals[name]) for vals, _ in fits]
+        sds = [float(se[name]) for _, se in fits]
+        if not all(np.isfinite(sds)):
+            continue
+        med, lo, hi = mixture_interval(means, sds, st.weights)
+        entry["averaged"] = {"median": med, "ci90": [lo, hi]}
 
 
 def _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress) -> None:
