@@ -44,7 +44,7 @@ from ..internal import require_x64
 from ._least_squares import call_residuals, check_args, check_params
 from ._losses import check_loss
 from ._params import Param, ParamSpace
-from ._rows import RowSpec, initial_residual, raw, rows_x, rows_z, values_z
+from ._rows import RowSpec, initial_residual, raw, rows_from_raw, rows_z, values_x, values_z
 from ._status import BATCH_CODES, FitStatus
 
 __all__ = ["BatchResult", "BatchStatus", "least_squares_batch"]
@@ -141,6 +141,8 @@ class _Config:
     atol: float
     gtol: float
     rcond: float
+    #: LM steps a problem may take in all (the rounds' budget). [1]
+    step_cap: int = 2**31 - 1
 
     @property
     def space(self) -> ParamSpace:
@@ -193,76 +195,90 @@ def _lane_init(cfg, z, fixed_vec, mask, w, *args):
     )
 
 
-def _lane_round(cfg, state, fixed_vec, mask, w, *args):
+def _live(cfg, s):
+    """Lanes that still take steps: running and within the step budget."""
+    return (s["code"] == _RUNNING) & (s["steps"] < cfg.step_cap)
+
+
+def _lane_step(cfg, s, fixed_vec, mask, w, *args):
+    """One Levenberg–Marquardt step of one problem (a lane that is not live is unchanged)."""
     space = cfg.space
-    p = state["z"].shape[0]
+    p = s["z"].shape[0]
     eye = jnp.eye(p)
+    running = _live(cfg, s)
+    d = jnp.maximum(s["d"], jnp.sqrt(jnp.diagonal(s["a"])))
+    dd = jnp.where(d > 0, d, 1.0)
+    a_s = s["a"] / (dd[:, None] * dd[None, :])
+    g_s = s["g"] / dd
+    c = s["c"]
+    # gradient test (scaled cosine, MINPACK's gtol)
+    gnorm = jnp.max(jnp.abs(g_s)) / jnp.sqrt(jnp.maximum(2.0 * c, 1e-300))
+    conv_g = (gnorm <= cfg.gtol) | (c <= cfg.atol)
+    chol = jnp.linalg.cholesky(a_s + s["lam"] * eye)
+    delta_s = -jax.scipy.linalg.cho_solve((chol, True), g_s)
+    delta = delta_s / dd
+    pred = -(s["g"] @ delta + 0.5 * delta @ (s["a"] @ delta))
+    z_t = s["z"] + delta
+    r_t, j_t = _lane_jac(cfg, space, z_t, fixed_vec, mask, w, args)
+    c_t = 0.5 * jnp.sum(r_t * r_t)
+    a_t = j_t.T @ j_t
+    g_t = j_t.T @ r_t
+    ok = (
+        jnp.isfinite(c_t)
+        & jnp.all(jnp.isfinite(delta))
+        & jnp.all(jnp.isfinite(a_t))
+        & jnp.all(jnp.isfinite(g_t))
+        & (pred > 0)
+    )
+    rho = jnp.where(ok, (c - c_t) / jnp.where(pred > 0, pred, 1.0), -1.0)
+    accept = ok & (rho > 1e-4)
+    lam_acc = s["lam"] * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+    lam = jnp.where(accept, lam_acc, s["lam"] * s["nu"])
+    lam = jnp.maximum(lam, 1e-16)
+    nu = jnp.where(accept, 2.0, 2.0 * s["nu"])
+    dnorm = jnp.linalg.norm(dd * delta)
+    xnorm = jnp.linalg.norm(dd * s["z"])
+    conv_x = accept & (dnorm <= cfg.rtol * (xnorm + cfg.rtol))
+    # MINPACK's ftol test: it does not need the step to be accepted (at the optimum,
+    # rounding can make the actual reduction slightly negative)
+    conv_f = ok & (jnp.abs(c - c_t) <= cfg.rtol * c) & (pred <= cfg.rtol * c)
+    conv_a = accept & (c_t <= cfg.atol)
+    # no step reduces the cost any more: converged if the gradient is small, else stalled
+    no_progress = lam > 1e16
+    conv_stall = no_progress & (gnorm <= 1e-6)
+    stalled = no_progress & ~conv_stall
+    new = dict(
+        z=jnp.where(accept, z_t, s["z"]),
+        a=jnp.where(accept, a_t, s["a"]),
+        g=jnp.where(accept, g_t, s["g"]),
+        c=jnp.where(accept, c_t, c),
+        d=d,
+        lam=lam,
+        nu=nu,
+        steps=s["steps"] + 1,
+        finite=s["finite"],
+    )
+    code = jnp.where(
+        conv_g | conv_x | conv_f | conv_a | conv_stall,
+        _CONVERGED,
+        jnp.where(stalled, _STALLED, _RUNNING),
+    )
+    # a converged-by-gradient lane does not take the trial step
+    new = {k: jnp.where(conv_g & (k in ("z", "a", "g", "c")), s[k], v) for k, v in new.items()}
+    new["code"] = code
+    return jax.tree_util.tree_map(lambda o, n_: jnp.where(running, n_, o), s, new)
 
-    def body(_, s):
-        running = s["code"] == _RUNNING
-        d = jnp.maximum(s["d"], jnp.sqrt(jnp.diagonal(s["a"])))
-        dd = jnp.where(d > 0, d, 1.0)
-        a_s = s["a"] / (dd[:, None] * dd[None, :])
-        g_s = s["g"] / dd
-        c = s["c"]
-        # gradient test (scaled cosine, MINPACK's gtol)
-        gnorm = jnp.max(jnp.abs(g_s)) / jnp.sqrt(jnp.maximum(2.0 * c, 1e-300))
-        conv_g = (gnorm <= cfg.gtol) | (c <= cfg.atol)
-        chol = jnp.linalg.cholesky(a_s + s["lam"] * eye)
-        delta_s = -jax.scipy.linalg.cho_solve((chol, True), g_s)
-        delta = delta_s / dd
-        pred = -(s["g"] @ delta + 0.5 * delta @ (s["a"] @ delta))
-        z_t = s["z"] + delta
-        r_t, j_t = _lane_jac(cfg, space, z_t, fixed_vec, mask, w, args)
-        c_t = 0.5 * jnp.sum(r_t * r_t)
-        a_t = j_t.T @ j_t
-        g_t = j_t.T @ r_t
-        ok = (
-            jnp.isfinite(c_t)
-            & jnp.all(jnp.isfinite(delta))
-            & jnp.all(jnp.isfinite(a_t))
-            & jnp.all(jnp.isfinite(g_t))
-            & (pred > 0)
-        )
-        rho = jnp.where(ok, (c - c_t) / jnp.where(pred > 0, pred, 1.0), -1.0)
-        accept = ok & (rho > 1e-4)
-        lam_acc = s["lam"] * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-        lam = jnp.where(accept, lam_acc, s["lam"] * s["nu"])
-        lam = jnp.maximum(lam, 1e-16)
-        nu = jnp.where(accept, 2.0, 2.0 * s["nu"])
-        dnorm = jnp.linalg.norm(dd * delta)
-        xnorm = jnp.linalg.norm(dd * s["z"])
-        conv_x = accept & (dnorm <= cfg.rtol * (xnorm + cfg.rtol))
-        # MINPACK's ftol test: it does not need the step to be accepted (at the optimum,
-        # rounding can make the actual reduction slightly negative)
-        conv_f = ok & (jnp.abs(c - c_t) <= cfg.rtol * c) & (pred <= cfg.rtol * c)
-        conv_a = accept & (c_t <= cfg.atol)
-        # no step reduces the cost any more: converged if the gradient is small, else stalled
-        no_progress = lam > 1e16
-        conv_stall = no_progress & (gnorm <= 1e-6)
-        stalled = no_progress & ~conv_stall
-        new = dict(
-            z=jnp.where(accept, z_t, s["z"]),
-            a=jnp.where(accept, a_t, s["a"]),
-            g=jnp.where(accept, g_t, s["g"]),
-            c=jnp.where(accept, c_t, c),
-            d=d,
-            lam=lam,
-            nu=nu,
-            steps=s["steps"] + 1,
-            finite=s["finite"],
-        )
-        code = jnp.where(
-            conv_g | conv_x | conv_f | conv_a | conv_stall,
-            _CONVERGED,
-            jnp.where(stalled, _STALLED, _RUNNING),
-        )
-        # a converged-by-gradient lane does not take the trial step
-        new = {k: jnp.where(conv_g & (k in ("z", "a", "g", "c")), s[k], v) for k, v in new.items()}
-        new["code"] = code
-        return jax.tree_util.tree_map(lambda o, n_: jnp.where(running, n_, o), s, new)
 
-    return jax.lax.fori_loop(0, cfg.steps_per_round, body, state)
+def _lane_round(cfg, state, fixed_vec, mask, w, *args):
+    """Up to ``steps_per_round`` steps of one problem (stops when it is no longer live)."""
+
+    def cond(c):
+        return (c[0] < cfg.steps_per_round) & _live(cfg, c[1])
+
+    def body(c):
+        return c[0] + 1, _lane_step(cfg, c[1], fixed_vec, mask, w, *args)
+
+    return jax.lax.while_loop(cond, body, (0, state))[1]
 
 
 def _lane_final(cfg, z, fixed_vec, mask, w, n_valid, *args):
@@ -272,11 +288,13 @@ def _lane_final(cfg, z, fixed_vec, mask, w, n_valid, *args):
     x = jnp.stack([values[n] for n in space.free])
 
     def rows_of_x(xx):
-        return rows_x(cfg.rows, xx, fixed_vec, mask, w, args)
+        # the rows and the raw residual from one model evaluation (the Jacobian's primal)
+        vals = values_x(space, xx, fixed_vec)
+        r = raw(cfg.rows, vals, mask, args)
+        rows = rows_from_raw(cfg.rows, r, vals, w)
+        return rows, (rows, r)
 
-    jac = jax.jacfwd(rows_of_x)(x)
-    rows = rows_of_x(x)
-    r_raw = raw(cfg.rows, values, mask, args)
+    jac, (rows, r_raw) = jax.jacfwd(rows_of_x, has_aux=True)(x)
     rw = r_raw if w is None else r_raw * w
     m = mask.shape[0]
     p = x.shape[0]
@@ -318,9 +336,21 @@ def _init_batch(cfg, z, fixed, mask, w, args):
 
 @partial(jax.jit, static_argnums=0)
 def _round_batch(cfg, state, fixed, mask, w, args):
-    return jax.vmap(partial(_lane_round, cfg), in_axes=(0, *_axes(cfg)[1:]))(
-        state, fixed, mask, w, *args
-    )
+    """One round over a batch: LM steps of every live lane until ``steps_per_round`` steps,
+    no live lane, or (after the first step) at most a quarter of the lanes live, so that
+    the host gathers those into a smaller batch instead of stepping finished lanes."""
+    step = jax.vmap(partial(_lane_step, cfg), in_axes=(0, *_axes(cfg)[1:]))
+    n = state["code"].shape[0]
+
+    def cond(c):
+        k, s = c
+        left = jnp.sum(_live(cfg, s))
+        return (k < cfg.steps_per_round) & (left > 0) & ((k == 0) | (4 * left > n))
+
+    def body(c):
+        return c[0] + 1, step(c[1], fixed, mask, w, *args)
+
+    return jax.lax.while_loop(cond, body, (0, state))[1]
 
 
 @partial(jax.jit, static_argnums=0)
@@ -450,6 +480,7 @@ def least_squares_batch(
         atol=float(atol),
         gtol=float(gtol),
         rcond=float(rcond),
+        step_cap=math.ceil(max_steps / steps_per_round) * int(steps_per_round),
     )
     r0 = _initial_residuals(cfg, space, z0, fixed, args_j, where)
     m = r0.shape[1]
@@ -657,10 +688,12 @@ def _solve(cfg, z0, fixed_j, mask_j, w, args_j, fit_idx, chunk_size, max_steps, 
 def _run_rounds(cfg, state, chunk, size, max_rounds, fixed_j, mask_j, w, args_j):
     """Up to ``max_rounds`` rounds over one chunk, each on its still-running problems
     gathered into a bucket-sized batch; the chunk's state and the number of rounds run."""
+    del max_rounds  # the budget is per problem: cfg.step_cap steps
     n_rounds = 0
     lanes = np.arange(chunk.size)  # positions in `chunk` still running
-    for _ in range(max_rounds):
-        running = lanes[np.asarray(state["code"])[lanes] == _RUNNING]
+    while True:  # every round takes at least one step of every live lane
+        code, steps = np.asarray(state["code"])[lanes], np.asarray(state["steps"])[lanes]
+        running = lanes[(code == _RUNNING) & (steps < cfg.step_cap)]
         if running.size == 0:
             break
         n_rounds += 1

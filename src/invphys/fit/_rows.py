@@ -28,7 +28,16 @@ import jax.numpy as jnp
 from ._losses import prior_rows, robust_residual
 from ._params import Param, ParamSpace
 
-__all__ = ["RowSpec", "raw", "rows_from_values", "rows_x", "rows_z", "values_x", "values_z"]
+__all__ = [
+    "RowSpec",
+    "raw",
+    "rows_from_raw",
+    "rows_from_values",
+    "rows_x",
+    "rows_z",
+    "values_x",
+    "values_z",
+]
 
 
 def inside(lo, hi) -> float:
@@ -148,7 +157,11 @@ def raw(spec: RowSpec, values, mask, args):
 
 def rows_from_values(spec: RowSpec, values, mask, w, args):
     """The solver's rows at ``values``: masked, weighted, robust loss, prior rows last."""
-    r = raw(spec, values, mask, args)
+    return rows_from_raw(spec, raw(spec, values, mask, args), values, w)
+
+
+def rows_from_raw(spec: RowSpec, r, values, w):
+    """The solver's rows from the masked user residual ``r`` at ``values``."""
     if spec.weighted:
         r = r * w
     r = robust_residual(r, spec.loss, spec.f_scale)
