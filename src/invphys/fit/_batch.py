@@ -171,6 +171,8 @@ def _lane_jac(cfg, space, z, fixed_vec, mask, w, args):
 
 
 _RUNNING, _CONVERGED, _STALLED = 0, 1, 2
+#: Batches of at least this many lanes end a round early when few lanes still run.
+_SPLIT_BATCH = 64
 
 
 def _lane_init(cfg, z, fixed_vec, mask, w, *args):
@@ -337,15 +339,18 @@ def _init_batch(cfg, z, fixed, mask, w, args):
 @partial(jax.jit, static_argnums=0)
 def _round_batch(cfg, state, fixed, mask, w, args):
     """One round over a batch: LM steps of every live lane until ``steps_per_round`` steps,
-    no live lane, or (after the first step) at most a quarter of the lanes live, so that
-    the host gathers those into a smaller batch instead of stepping finished lanes."""
+    no live lane, or, in a batch of at least ``_SPLIT_BATCH`` lanes and after its first
+    step, at most a quarter of the lanes live: the host then gathers those into a smaller
+    batch instead of stepping finished lanes (below that size a step costs about the same
+    whatever the lane count, and fewer batch shapes are compiled)."""
     step = jax.vmap(partial(_lane_step, cfg), in_axes=(0, *_axes(cfg)[1:]))
     n = state["code"].shape[0]
 
     def cond(c):
         k, s = c
         left = jnp.sum(_live(cfg, s))
-        return (k < cfg.steps_per_round) & (left > 0) & ((k == 0) | (4 * left > n))
+        split = (n >= _SPLIT_BATCH) & (k > 0) & (4 * left <= n)
+        return (k < cfg.steps_per_round) & (left > 0) & ~split
 
     def body(c):
         return c[0] + 1, step(c[1], fixed, mask, w, *args)
