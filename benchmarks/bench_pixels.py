@@ -49,12 +49,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import resource
 import subprocess
 import sys
 import time
+import types
 
 import numpy as np
 
@@ -123,7 +125,7 @@ class LMSteps:
         self._mod.least_squares_batch = self._orig
 
 
-def run_ours(v, params, chunk, dtype="float64", warmup_pixels=1024):
+def run_ours(v, params, chunk, dtype="float64", warmup_pixels=1024, model=None):
     """fit_pixels on the whole video, warm. The warm-up fits the first rows (at least
     ``warmup_pixels`` pixels, whole rows, at most the video) so that the chunk solve and
     most of the straggler rounds' bucket shapes are compiled; a shape first met in the
@@ -132,7 +134,7 @@ def run_ours(v, params, chunk, dtype="float64", warmup_pixels=1024):
     warm-up, compile seconds inside the timed fit, mean LM steps per pixel, LM rounds)."""
     from invphys.fit import fit_pixels
 
-    kw = dict(time_step=v.time_step, params=params, chunk_size=chunk, dtype=dtype)
+    kw = dict(time_step=v.time_step, params=params, chunk_size=chunk, dtype=dtype, model=model)
     ny, nx = v.values.shape[1:]
     rows = min(ny, max(1, -(-max(chunk, warmup_pixels) // nx)))
     t = time.perf_counter()
@@ -145,8 +147,14 @@ def run_ours(v, params, chunk, dtype="float64", warmup_pixels=1024):
         dt = time.perf_counter() - t
     c_in = _COMPILE_S[0] - c0
     # the padded lanes sit at the end of each chunk's n_steps; keep the real ones
-    real = [s[: min(chunk, ny * nx - i * chunk)] for i, s in enumerate(rec.steps)]
-    steps = float(np.concatenate(real).mean())
+    # (with several threads the chunks finish in any order: count them all when no lane
+    # was padded)
+    lanes = np.concatenate(rec.steps)
+    if lanes.size != ny * nx:
+        lanes = np.concatenate(
+            [s[: min(chunk, ny * nx - i * chunk)] for i, s in enumerate(rec.steps)]
+        )
+    steps = float(lanes.mean())
     return m, dt - c_in, t_warm, c_in, steps, rec.rounds
 
 
@@ -223,6 +231,169 @@ def run_scipy(v, params, idx):
         nfev += r.nfev
     dt = time.perf_counter() - t
     return {k: out[:, j] for j, k in enumerate(FREE)}, dt, nfev
+
+
+# ------------------------------------------- the same-physics baseline: eq. 16, Python floats
+SIMPLE_MODEL = dict(conduction="interior_node", convection="simple", newton_iterations=4)
+
+
+def simple_video(v, seed=1):
+    """The video ``v``'s truth maps simulated with eq. 16 convection (SIMPLE_MODEL) plus
+    Gaussian noise of the same sigma: the workload of the same-physics comparison."""
+    import jax
+    import jax.numpy as jnp
+
+    from invphys.models.thermal import ThermalModel
+
+    model = ThermalModel(**SIMPLE_MODEL)
+    drv = type(v.drivers)._make(None if d is None else jnp.asarray(d) for d in v.drivers)
+    n, ny, nx = v.values.shape
+    truth = {k: jnp.asarray(np.asarray(t).reshape(-1)) for k, t in v.truth.items()}
+    sim = jax.jit(jax.vmap(lambda p: model.simulate(p, drv, v.time_step).surface_temperature))
+    clean = np.asarray(sim(truth)).T
+    rng = np.random.default_rng(seed)
+    values = (clean + v.sigma * rng.standard_normal(clean.shape)).reshape(n, ny, nx)
+    return types.SimpleNamespace(
+        drivers=v.drivers, values=values, time_step=v.time_step, truth=v.truth, sigma=v.sigma
+    ), model
+
+
+def python_model_simple(drivers, time_step):
+    """ThermalModel(**SIMPLE_MODEL) for one pixel on Python floats (``math``): eq. 16
+    convection (forced part hoisted), the exact-exponential interior node, the same
+    safeguarded Newton (4 iterations from the previous T_s, bracket 150-450 K) with the
+    analytic derivative. ``simulate(albedo, emissivity, r_value, heat_capacity, t_int0)``
+    -> (n,) T_s [K]."""
+    from invphys.constants import STEFAN_BOLTZMANN as SIGMA
+
+    sw = [float(x) for x in np.asarray(drivers.shortwave, float)]
+    lw = [float(x) for x in np.asarray(drivers.longwave_down, float)]
+    ta = [float(x) for x in np.asarray(drivers.air_temperature, float)]
+    u = np.asarray(drivers.wind_speed, float)
+    forced = [float(x) for x in 6.0 * (u * u + 0.1**2) ** 0.4]  # L = 1 m
+    eps2 = 0.1**2
+    dt = float(time_step)
+
+    def simulate(albedo, emissivity, r_value, heat_capacity, t_int0):
+        g = 1.0 / r_value
+        arg = dt * g / heat_capacity
+        decay = math.exp(-arg)
+        g1 = g * (-math.expm1(-arg) / arg)
+        es = emissivity * SIGMA
+        tint, ts = t_int0, ta[0]
+        out = np.empty(len(ta))
+        for i, tai in enumerate(ta):
+            base = (1.0 - albedo) * sw[i] + emissivity * lw[i] + g1 * tint
+            x = min(max(ts, 150.0), 450.0)
+            lo, hi = 150.0, 450.0
+            for _ in range(4):
+                d = x - tai
+                q = d * d + eps2
+                q6 = q ** (1.0 / 6.0)
+                h = 1.7 * q6 + forced[i]
+                x3 = x * x * x
+                f = base - es * x3 * x - h * d - g1 * x
+                df = -4.0 * es * x3 - h - 1.7 * q6 * d * d / (3.0 * q) - g1
+                if f > 0:
+                    lo = x
+                else:
+                    hi = x
+                xn = x - f / (df if df != 0 else -1.0)
+                if f != 0:
+                    x = xn if lo <= xn <= hi and math.isfinite(xn) else 0.5 * (lo + hi)
+            ts = x
+            out[i] = ts
+            tint = ts + (tint - ts) * decay
+        return out
+
+    return simulate
+
+
+def check_simple_port(v, model):
+    """python_model_simple against invphys's ThermalModel(**SIMPLE_MODEL) at three truth
+    pixels: max |dT_s| (asserted below 1e-8 K)."""
+    import jax.numpy as jnp
+
+    drv = type(v.drivers)._make(None if d is None else jnp.asarray(d) for d in v.drivers)
+    sim = python_model_simple(v.drivers, v.time_step)
+    names = (*FREE[:3], "heat_capacity", FREE[3])
+    worst = 0.0
+    for i in (0, v.values.shape[2] // 2, -1):
+        p = {k: float(np.asarray(v.truth[k])[0, i]) for k in names}
+        ref = np.asarray(model.simulate(p, drv, v.time_step).surface_temperature)
+        worst = max(worst, float(np.abs(sim(*(p[k] for k in names)) - ref).max()))
+    print(f"same-physics Python model vs invphys: max |dT_s| = {worst:.1e} K", flush=True)
+    assert worst < 1e-8, worst
+
+
+def run_scipy_simple(v, params, idx, ftol=1e-8, xtol=1e-8, gtol=1e-10):
+    """scipy.optimize.least_squares(method="trf") per pixel on python_model_simple, the
+    tolerances of fit_pixels (rtol 1e-8 on the step and the cost, gtol 1e-10), the default
+    2-point Jacobian. Returns (values, seconds, evaluations per pixel)."""
+    from scipy.optimize import least_squares
+
+    sim = python_model_simple(v.drivers, v.time_step)
+    C = float(params["heat_capacity"].value)
+    x0 = np.array([params[k].value for k in FREE], float)
+    lo, hi = _bounds(params)
+    flat = v.values.reshape(v.values.shape[0], -1)
+    out = np.empty((idx.size, 4))
+    nfev = 0
+    t = time.perf_counter()
+    for j, i in enumerate(idx):
+        y = flat[:, i]
+
+        def resid(x, y=y):
+            return sim(x[0], x[1], x[2], C, x[3]) - y
+
+        r = least_squares(resid, x0, method="trf", bounds=(lo, hi), ftol=ftol, xtol=xtol, gtol=gtol)
+        out[j] = r.x
+        nfev += r.nfev + 4 * r.njev  # the 2-point Jacobian: one evaluation per parameter
+    dt = time.perf_counter() - t
+    return {k: out[:, j] for j, k in enumerate(FREE)}, dt, nfev / idx.size
+
+
+def agreement_se(ours, stderr, other, idx):
+    """Per pixel, the largest |ours - other| / stderr_ours over the four parameters."""
+    worst = np.zeros(idx.size)
+    for k in FREE:
+        a = np.asarray(ours[k]).reshape(-1)[idx]
+        s = np.asarray(stderr[k]).reshape(-1)[idx]
+        worst = np.maximum(worst, np.abs(a - other[k]) / s)
+    return worst
+
+
+def ratios_simple(a):
+    """fit_pixels against the same-physics scipy loop (eq. 16, Python floats)."""
+    v0, params = make(a.pixels, a.steps)
+    v, model = simple_video(v0)
+    npix = a.pixels
+    check_simple_port(v, model)
+    m, t_ours, tc, c_in, lm, _ = run_ours(v, params, a.chunk, model=model)
+    rng = np.random.default_rng(2)
+    idx = np.sort(rng.choice(npix, size=min(a.scipy_pixels, npix), replace=False))
+    sp, t_sp, nfev = run_scipy_simple(v, params, idx)
+    worst = agreement_se(m.values, m.stderr, sp, idx)
+    per_ours, per_sp = t_ours / npix, t_sp / idx.size
+    print(
+        f"\neq. 16 workload ({SIMPLE_MODEL}), {npix} pixels, chunk {a.chunk or 'default'}, "
+        f"CPU cores this process may use {len(os.sched_getaffinity(0))}; load "
+        f"{os.getloadavg()[0]:.2f}:\n"
+        "| method | pixels timed | per pixel | fit_pixels faster by | pixels within 0.1 SE "
+        "(largest |diff|/SE) |\n|---|---|---|---|---|"
+    )
+    print(
+        f"| invphys.fit.fit_pixels ({lm:.1f} LM steps per pixel, {m.counts()['OK']} OK; "
+        f"warm-up {tc:.1f} s, {c_in:.1f} s compile taken off) | {npix} | "
+        f"{per_ours * 1e3:.3f} ms | 1 | - |"
+    )
+    print(
+        f"| scipy.optimize.least_squares(trf) loop, same physics on Python floats "
+        f"({nfev:.0f} model evaluations per pixel) | {idx.size} | {per_sp * 1e3:.1f} ms | "
+        f"**{per_sp / per_ours:.0f}x** | {np.mean(worst <= 0.1) * 100:.1f} % "
+        f"({worst.max():.3f}) |",
+        flush=True,
+    )
 
 
 # ------------------------------------------------------------------ the model in NumPy
@@ -539,6 +710,11 @@ def main(argv=None):
     ap.add_argument("--scipy-pixels", type=int, default=200, help="random pixels for scipy")
     ap.add_argument("--numpy-pixels", type=int, default=256, help="random pixels, NumPy LM")
     ap.add_argument("--no-scaling", action="store_true", help="the ratios only")
+    ap.add_argument(
+        "--same-physics-only",
+        action="store_true",
+        help="only fit_pixels against the same-physics scipy loop (eq. 16)",
+    )
     ap.add_argument("--scaling-only", action="store_true", help="the scaling tables only")
     ap.add_argument(
         "--scaling-pixels", default="256,2560,25600,76800", help="pixel counts (760 steps)"
@@ -566,7 +742,10 @@ def main(argv=None):
         f"load average at start {os.getloadavg()[0]:.2f}; src/ at commit {_commit()}",
         flush=True,
     )
-    if not a.scaling_only:
+    if a.same_physics_only:
+        ratios_simple(a)
+    elif not a.scaling_only:
+        ratios_simple(a)
         ratios(a)
     if not a.no_scaling:
         scaling(a)

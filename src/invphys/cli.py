@@ -119,7 +119,12 @@ def _cmd_fit_pixels(args: argparse.Namespace) -> int:
                     f"{inputs['video_sensor'].path} outside the physical range are left out",
                     file=sys.stderr,
                 )
-            maps = fit_run_pixels(run, inputs=inputs, chunk_size=args.chunk_size, dtype=args.dtype)
+            maps = fit_run_pixels(
+                run,
+                inputs=inputs,
+                chunk_size=args.chunk_size,
+                dtype=args.dtype,
+            )
     except (InputError, ImportError) as e:
         raise UsageError(str(e)) from None
     path = write_maps(
@@ -304,9 +309,10 @@ def build_parser() -> argparse.ArgumentParser:
     fpx.add_argument(
         "--chunk-size",
         type=int,
-        default=2048,
-        help="pixels per batched solve (default: %(default)s)",
+        default=None,
+        help="pixels per batched solve (default: 256 on a CPU, 2048 on an accelerator)",
     )
+
     fpx.add_argument(
         "--dtype",
         choices=("float64", "float32"),

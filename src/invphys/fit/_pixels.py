@@ -34,6 +34,8 @@ VIDEO_SENSOR_KINDS = ("surface_temperature", "band_radiance")
 #: Size of one block of the dead/saturation pre-pass over the stack. [bytes]
 _PREPASS_BYTES = 32 * 2**20
 SENSOR_UNITS = {"surface_temperature": "K", "band_radiance": "W m-2 sr-1"}
+#: The default ``chunk_size`` on the CPU backend and on an accelerator. [pixels]
+_CPU_CHUNK, _ACCELERATOR_CHUNK = 256, 2048
 
 #: jaxtyping shape annotations (aliases keep ruff's F722 away from the shape strings).
 VideoArray = Float[np.ndarray, "time y x"]
@@ -224,6 +226,10 @@ def _check_call(drivers, observation, time_step, sensor, dtype, chunk_size):
     time_step = float(time_step)
     if not time_step > 0:
         raise ValueError(f"fit_pixels: time_step = {time_step!r}; expected a positive number [s]")
+    if chunk_size is None:  # measured: 256 is the fastest on a CPU (BENCHMARKS.md)
+        import jax  # noqa: PLC0415
+
+        chunk_size = _CPU_CHUNK if jax.default_backend() == "cpu" else _ACCELERATOR_CHUNK
     chunk_size = int(chunk_size)
     if chunk_size < 1:
         raise ValueError(f"fit_pixels: chunk_size = {chunk_size}; expected ≥ 1")
@@ -268,6 +274,32 @@ def _prepass(flat, idx_sel, dead_tolerance, saturation, status, n_sat) -> np.nda
     return np.concatenate(todo) if todo else np.zeros(0, int)
 
 
+def _solve_chunk(
+    lo, *, flat, todo, chunk_size, saturation, starts, params, residual, args, dtype, solver
+):
+    """The pixels ``todo[lo : lo + chunk_size]`` and their batched solve (padded to
+    ``chunk_size`` with copies of the first pixel)."""
+    ii = todo[lo : lo + chunk_size]
+    m = ii.size
+    pad = np.concatenate([ii, np.full(chunk_size - m, ii[0])]) if m < chunk_size else ii
+    y = np.array(flat[:, pad].T, dtype=float)  # (chunk, n)
+    if saturation is not None:
+        with np.errstate(invalid="ignore"):
+            y[y >= saturation] = np.nan
+    cparams = {k: dataclasses.replace(params[k], value=starts[k][pad]) for k in params}
+    res = least_squares_batch(
+        residual,
+        cparams,
+        (jnp.asarray(y, dtype=dtype), *args),
+        # least_squares_batch takes a tuple of 0/None; its unannotated in_axes=0 reads int
+        in_axes=(0, None, None),  # pyright: ignore[reportArgumentType]  # tuple is documented
+        nan_policy="omit",
+        chunk_size=None,
+        **solver,
+    )
+    return ii, res
+
+
 def fit_pixels(
     drivers: Any,
     observation: VideoArray | None = None,
@@ -282,7 +314,7 @@ def fit_pixels(
     sigma: float | None = None,
     band: tuple[float, float] | None = None,
     reflected_temperature: float | None = None,
-    chunk_size: int = 2048,
+    chunk_size: int | None = None,
     dtype: str = "float64",
     max_steps: int = 100,
     steps_per_round: int = 10,
@@ -336,8 +368,10 @@ def fit_pixels(
         For ``band_radiance``: the camera band [m] and a fixed reflected temperature [K]
         (default: the sky's (LW↓/σ)^¼ of each step).
     chunk_size
-        Pixels per batched solve (the working memory); every chunk is padded to this
-        size so one compilation serves all.
+        Pixels per batched solve (the working memory); every chunk is
+        padded to this size so one compilation serves all. ``None``: 256 on the CPU
+        backend (the fastest per pixel there; larger chunks are slower), 2048 on an
+        accelerator.
     dtype
         ``"float64"`` (default) or ``"float32"``: the precision of the forward model
         (for accelerators); the solver's normal equations stay float64.
@@ -449,29 +483,22 @@ def fit_pixels(
     # dead pixels (constant finite series) and saturation, over the selected pixels
     todo = _prepass(flat, np.flatnonzero(sel), dead_tolerance, saturation, status, n_sat)
 
+    solve = functools.partial(
+        _solve_chunk,
+        flat=flat,
+        todo=todo,
+        chunk_size=chunk_size,
+        saturation=saturation,
+        starts=starts,
+        params=params,
+        residual=residual,
+        args=(drv, jnp.asarray(time_step, dtype=dtype)),
+        dtype=dtype,
+        solver=dict(sigma=sigma, max_steps=max_steps, steps_per_round=steps_per_round, rtol=rtol),
+    )
     n_chunks = 0
-    for lo in range(0, todo.size, chunk_size):
-        ii = todo[lo : lo + chunk_size]
+    for ii, res in map(solve, range(0, todo.size, chunk_size)):
         m = ii.size
-        pad = np.concatenate([ii, np.full(chunk_size - m, ii[0])]) if m < chunk_size else ii
-        y = np.array(flat[:, pad].T, dtype=float)  # (chunk, n)
-        if saturation is not None:
-            with np.errstate(invalid="ignore"):
-                y[y >= saturation] = np.nan
-        cparams = {k: dataclasses.replace(params[k], value=starts[k][pad]) for k in names}
-        res = least_squares_batch(
-            residual,
-            cparams,
-            (jnp.asarray(y, dtype=dtype), drv, jnp.asarray(time_step, dtype=dtype)),
-            # least_squares_batch takes a tuple of 0/None; its unannotated in_axes=0 reads int
-            in_axes=(0, None, None),  # pyright: ignore[reportArgumentType]  # tuple is documented
-            sigma=sigma,
-            nan_policy="omit",
-            max_steps=max_steps,
-            steps_per_round=steps_per_round,
-            rtol=rtol,
-            chunk_size=None,
-        )
         n_chunks += 1
         st = np.asarray(res.status[:m], np.int32)
         fitted_sat = (n_sat[ii] > 0) & (st == BatchStatus.OK)
