@@ -1,7 +1,12 @@
 """Benchmark: per-pixel fits of a thermal video. Run on demand, not a test.
 
     python benchmarks/bench_pixels.py                # everything below (~30 min on 2 cores)
-    python benchmarks/bench_pixels.py --no-scaling   # the ratios in one run (~17 min)
+    python benchmarks/bench_pixels.py --no-scaling   # the ratios in one run (~20 min)
+    python benchmarks/bench_pixels.py --same-physics-only
+                                                     # fit_pixels vs the same-physics scipy
+                                                     # loop (eq. 16) only
+    taskset -c 0 python benchmarks/bench_pixels.py --same-physics-only
+                                                     # the same, the process on one core
     python benchmarks/bench_pixels.py --scaling-only # the scaling tables (~12 min)
     python benchmarks/bench_pixels.py --scaling-only --scaling-pixels 76800 --scaling-steps ""
                                                      # the full 320 x 240 x 760 video only
@@ -40,6 +45,14 @@ Methods, each timed warm (compilation excluded, reported separately):
               invphys's ThermalModel to ~1e-13 K; a Python loop over the steps);
   numpy       a Levenberg-Marquardt written in NumPy, vectorised over pixels (numpy_model on
               (B,) arrays, forward-difference Jacobian), on --numpy-pixels pixels.
+
+Same physics (first table): the same maps simulated with ThermalModel(conduction=
+"interior_node", convection="simple", newton_iterations=4) (eq. 16) plus the same noise;
+fit_pixels with that model against scipy.optimize.least_squares(method="trf") looped over a
+random sample of pixels on python_model_simple (the same equations on Python floats, the
+same safeguarded Newton with the analytic derivative; checked against invphys to < 1e-8 K),
+both at fit_pixels' tolerances (1e-8 on the step and the cost, gtol 1e-10). Agreement there:
+the largest |ours - scipy| / stderr_ours over the four parameters, <= 0.1 per pixel.
 
 Agreement: a parameter agrees when |a - b| <= max(1e-5 |b|, 0.01 stderr_ours); a pixel
 agrees when all four do.
@@ -747,7 +760,7 @@ def main(argv=None):
     elif not a.scaling_only:
         ratios_simple(a)
         ratios(a)
-    if not a.no_scaling:
+    if not (a.no_scaling or a.same_physics_only):
         scaling(a)
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
