@@ -5,6 +5,8 @@
     python benchmarks/bench_pixels.py --same-physics-only
                                                      # fit_pixels vs the same-physics scipy
                                                      # loop (eq. 16) only
+    python benchmarks/bench_pixels.py --float32 --pixels 1024
+                                                     # dtype="float32" against float64
     taskset -c 0 python benchmarks/bench_pixels.py --same-physics-only
                                                      # the same, the process on one core
     python benchmarks/bench_pixels.py --scaling-only # the scaling tables (~12 min)
@@ -409,6 +411,35 @@ def ratios_simple(a):
     )
 
 
+def float32_check(a):
+    """fit_pixels(dtype="float32") against float64 on the same video: CPU time of a warm
+    fit and the parameter differences in units of the float64 standard error."""
+    from invphys.fit import fit_pixels
+
+    v, params = make(a.pixels, a.steps)
+    maps = {}
+    for dtype in ("float64", "float32"):
+        kw = dict(time_step=v.time_step, params=params, dtype=dtype)
+        fit_pixels(v.drivers, v.values, **kw)  # warm: every bucket shape compiled
+        t, c = time.perf_counter(), time.process_time()
+        maps[dtype] = fit_pixels(v.drivers, v.values, **kw)
+        print(
+            f"{dtype}: warm fit {time.perf_counter() - t:.2f} s wall, "
+            f"{time.process_time() - c:.2f} s CPU, {maps[dtype].counts()['OK']} OK; load "
+            f"{os.getloadavg()[0]:.2f}",
+            flush=True,
+        )
+    m64, m32 = maps["float64"], maps["float32"]
+    ok = (m64.status == 0) & (m32.status == 0)
+    for k in FREE:
+        d = (np.abs(m32.values[k] - m64.values[k]) / m64.stderr[k])[ok]
+        r = (m32.stderr[k] / m64.stderr[k])[ok]
+        print(
+            f"{k}: |f32 - f64| / SE median {np.median(d):.2e}, max {d.max():.2e}; "
+            f"SE ratio median {np.median(r):.4f}"
+        )
+
+
 # ------------------------------------------------------------------ the model in NumPy
 def numpy_model(drivers, time_step):
     """ThermalModel(conduction="interior_node", newton_iterations=4, flat-plate convection,
@@ -723,6 +754,7 @@ def main(argv=None):
     ap.add_argument("--scipy-pixels", type=int, default=200, help="random pixels for scipy")
     ap.add_argument("--numpy-pixels", type=int, default=256, help="random pixels, NumPy LM")
     ap.add_argument("--no-scaling", action="store_true", help="the ratios only")
+    ap.add_argument("--float32", action="store_true", help="only dtype float32 against float64")
     ap.add_argument(
         "--same-physics-only",
         action="store_true",
@@ -755,6 +787,8 @@ def main(argv=None):
         f"load average at start {os.getloadavg()[0]:.2f}; src/ at commit {_commit()}",
         flush=True,
     )
+    if a.float32:
+        return float32_check(a)
     if a.same_physics_only:
         ratios_simple(a)
     elif not a.scaling_only:
