@@ -16,10 +16,11 @@ trial point together with its residual; only ``JᵀJ``, ``Jᵀr`` and the cost a
 so memory per problem is O(p²).
 
 Stragglers: a ``vmap``-ped ``while_loop`` runs every lane until the slowest converges.
-Here the solve runs in *rounds* of ``steps_per_round`` steps (a ``fori_loop``; converged
-lanes are frozen). After each round the unconverged problems are gathered into a smaller
-batch (padded to a power of two, so only a handful of shapes are ever compiled) and the
-next round runs on those alone. The compiled round is cached on the residual function and
+Here the solve runs in *rounds* of at most ``steps_per_round`` steps (a ``while_loop``;
+converged lanes are frozen) that end as soon as no lane still runs or, in batches of 64 or
+more, once at most a quarter of the lanes do. After each round the unconverged problems
+are gathered into a smaller batch (padded to a power of two, so only a handful of shapes are
+ever compiled) and the next round runs on those alone. The compiled round is cached on the residual function and
 the static configuration, so repeated calls (chunks, frames) do not recompile.
 
 Covariance per problem: as :func:`~invphys.fit.least_squares` (SVD of the
