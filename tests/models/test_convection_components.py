@@ -21,11 +21,20 @@ from invphys.models.convection import (
     AbstractConvection,
     FlatPlate,
     ForcedOnly,
+    MoninObukhov,
     SimpleConvection,
 )
 from invphys.models.thermal import CONVECTION_MODELS, Drivers, ThermalModel
 
-EXPECTED = {"flat_plate": FlatPlate, "simple": SimpleConvection, "forced_only": ForcedOnly}
+EXPECTED = {
+    "flat_plate": FlatPlate,
+    "simple": SimpleConvection,
+    "forced_only": ForcedOnly,
+    "monin_obukhov": MoninObukhov,
+}
+#: The plate correlations, checked here against the public coefficient functions
+#: (``monin_obukhov`` against an independent solve in test_monin_obukhov.py).
+PLATE_MODELS = ("flat_plate", "simple", "forced_only")
 
 
 def _grid():
@@ -51,7 +60,7 @@ def _component_h(component, Ts, Ta, u, p):
 
 
 def test_registry_covers_exactly_the_convection_options():
-    assert CONVECTION_MODELS == ("flat_plate", "simple", "forced_only")  # the run-file values
+    assert CONVECTION_MODELS == ("flat_plate", "simple", "forced_only", "monin_obukhov")
     assert tuple(th._CONVECTION_SHORTHANDS) == CONVECTION_MODELS
     for name, cls in EXPECTED.items():
         component = ThermalModel(convection=name).convection_component
@@ -213,7 +222,7 @@ PARAMS = {
 }
 
 
-@pytest.mark.parametrize("convection", CONVECTION_MODELS)
+@pytest.mark.parametrize("convection", PLATE_MODELS)
 @pytest.mark.parametrize("air", ["constant", "sutherland"])
 def test_model_h_is_the_public_h_at_the_solved_temperature(convection, air):
     d = _drivers()

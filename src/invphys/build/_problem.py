@@ -93,6 +93,7 @@ def thermal_model(run: Run, albedo_model: str = "constant") -> ThermalModel:
         surface_heat_capacity=m.surface_heat_capacity,
         shading=m.shading == "logged",
         characteristic_length=m.characteristic_length,
+        measurement_height=m.measurement_height,
         slab_bottom=m.slab_bottom or "adiabatic",
         slab_thickness=m.slab_thickness,
         slab_n_cells=m.slab_n_cells,

@@ -109,6 +109,7 @@ class ModelOptions:
     end: pd.Timestamp | None
     wind_speed: float | None = None  # assumed constant wind [m s-1] when no log has wind
     spin_up: str = "none"  # the initial state: "none" or "cyclic" (soil_column only)
+    measurement_height: float = 2.0  # wind and air temperature height [m] (monin_obukhov)
 
     @property
     def time_step_seconds(self) -> float:

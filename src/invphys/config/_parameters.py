@@ -146,6 +146,20 @@ PARAMETERS: dict[str, ParamInfo] = {
         "film coefficient below the slab",
         used_with="`slab`, bottom `film` (default 1/0.13)",
     ),
+    "roughness_length": ParamInfo(
+        "length",
+        (0.0, 10.0),
+        (1e-5, 2.0),
+        "roughness length for momentum z0m",
+        used_with="`monin_obukhov` (default: the material's, else 0.01 m)",
+    ),
+    "kb_inverse": ParamInfo(
+        "fraction",
+        (-5.0, 30.0),
+        (-2.0, 20.0),
+        "kB^-1 = ln(z0m/z0h), the heat roughness length's offset",
+        used_with="`monin_obukhov` (default: the material's, else ln 10 = 2.30)",
+    ),
     "moisture_availability": ParamInfo(
         "fraction",
         (0.0, 1.0),

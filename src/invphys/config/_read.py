@@ -31,6 +31,7 @@ from ..internal._stations import (
 from ..internal._units import QUANTITIES, SI_UNITS, get_unit
 from ..models import materials as _materials_mod
 from ..models.conduction import TOP_LAYER_THICKNESS
+from ..models.convection import KB_INVERSE, ROUGHNESS_LENGTH
 from ._convert import (
     REQUIRED,
     _Ctx,
@@ -419,6 +420,7 @@ def _read_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
         end=end,
         wind_speed=s.wind_speed,
         spin_up=s.spin_up,
+        measurement_height=s.measurement_height,
     )
     settings = dataclasses.asdict(s)
     if s.wind_speed is None:
@@ -651,6 +653,10 @@ def _parameter_defaults(s: SurfaceSpec, presets: Mapping, model: ModelOptions) -
         from ..models.thermal import INTERIOR_FILM_COEFFICIENT
 
         d["interior_film_coefficient"] = (INTERIOR_FILM_COEFFICIENT, "ISO 6946 R_si = 0.13 m2K/W")
+    if model.convection == "monin_obukhov":
+        for k, fallback in (("roughness_length", ROUGHNESS_LENGTH), ("kb_inverse", KB_INVERSE)):
+            known = k in pre
+            d[k] = (pre.get(k, fallback), mat if known else "default")
     if model.latent_heat:
         d["moisture_availability"] = (pre.get("moisture_availability", 0.2), "default")
     if model.surface_heat_capacity:

@@ -557,7 +557,9 @@ class ModelSpec:
     )
     convection: str = key(
         "str",
-        "`flat_plate` (forced + free), `simple` (eq. 16), `forced_only` (the paper's form)",
+        "`flat_plate` (forced + free), `simple` (eq. 16), `forced_only` (the paper's form), "
+        "`monin_obukhov` (bulk transfer with log profiles and Monin–Obukhov stability over a "
+        "rough surface; adds `roughness_length` and `kb_inverse`, docs/physics.md §4.8)",
         "flat_plate",
         choices=tuple(sorted(CONVECTION_MODELS)),
     )
@@ -619,6 +621,14 @@ class ModelSpec:
         1.0,
         unit="m",
         check=positive("a positive length [m]", physical=True),
+    )
+    measurement_height: float = key(
+        "number",
+        "height of the wind and air-temperature measurements above the surface (above the "
+        "displacement height over vegetation); only with `monin_obukhov`",
+        2.0,
+        unit="m",
+        check=positive("a positive height [m]", physical=True),
     )
     latent_heat: bool = key(
         "bool",

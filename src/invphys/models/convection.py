@@ -23,7 +23,12 @@ Contents:
 - :func:`convective_heat_flux` (eq. 9);
 - the convection options of :class:`~invphys.models.thermal.ThermalModel` as components
   implementing :class:`AbstractConvection`: :class:`FlatPlate` (``"flat_plate"``),
-  :class:`SimpleConvection` (``"simple"``) and :class:`ForcedOnly` (``"forced_only"``).
+  :class:`SimpleConvection` (``"simple"``), :class:`ForcedOnly` (``"forced_only"``) and
+  :class:`MoninObukhov` (``"monin_obukhov"``);
+- Monin–Obukhov similarity over a rough surface: :func:`psi_momentum`, :func:`psi_heat`
+  (Paulson unstable, Beljaars–Holtslag stable), :func:`bulk_richardson_number`,
+  :func:`obukhov_stability` (the Obukhov length, solved and differentiated implicitly),
+  :func:`aerodynamic_resistance_heat`.
 
 Sign convention: ΔT = T_s − T_a; a positive convective flux leaves the surface.
 
@@ -35,6 +40,7 @@ correlation's magnitude (docs/physics.md §4.7).
 from __future__ import annotations
 
 import abc
+import functools
 import math
 from collections.abc import Mapping
 from typing import NamedTuple
@@ -77,6 +83,16 @@ __all__ = [
     "FlatPlate",
     "ForcedOnly",
     "SimpleConvection",
+    "VON_KARMAN",
+    "ROUGHNESS_LENGTH",
+    "KB_INVERSE",
+    "GRAVITY",
+    "psi_momentum",
+    "psi_heat",
+    "bulk_richardson_number",
+    "obukhov_stability",
+    "aerodynamic_resistance_heat",
+    "MoninObukhov",
 ]
 
 BatchIn = Float[ArrayLike, "*batch"]
@@ -1122,6 +1138,14 @@ class AbstractConvection(eqx.Module):
         del air_temperature, wind_speed, pressure
         return {}
 
+    def required_params(self) -> tuple[str, ...]:
+        """Names of the fitted parameters the component reads (default: none).
+
+        The thermal model passes each, by name, in ``hoisted`` beside the step's slice of
+        :meth:`precompute`.
+        """
+        return ()
+
     @abc.abstractmethod
     def coefficient(
         self,
@@ -1138,7 +1162,8 @@ class AbstractConvection(eqx.Module):
         surface_temperature, air_temperature, wind_speed, pressure
             T_s [K], T_a [K], u [m s⁻¹], p [Pa] of the step.
         hoisted
-            The step's slice of :meth:`precompute`.
+            The step's slice of :meth:`precompute`, and the parameters named by
+            :meth:`required_params` (scalars).
 
         Returns
         -------
@@ -1314,3 +1339,419 @@ class SimpleConvection(AbstractConvection):
             surface_temperature - air_temperature, self.temperature_difference_floor
         )
         return free + hoisted["h_forced"]
+
+
+# ---------------------------------------------------------------------------------------
+# Monin–Obukhov similarity: bulk transfer over a rough surface (docs/physics.md §4.8)
+# ---------------------------------------------------------------------------------------
+
+#: von Kármán constant κ [1] (Högström 1996's review: 0.40 ± 0.01).
+VON_KARMAN: float = 0.40
+#: Standard acceleration of gravity g [m s⁻²] (CODATA, scipy.constants.g).
+GRAVITY: float = _sc.g
+#: Default roughness length for momentum z_0m [m]: short grass, 0.008–0.03 m in Wieringa
+#: (1993)'s review (J. Wieringa, Boundary-Layer Meteorol. 63, 323-363, 1993, Table I).
+ROUGHNESS_LENGTH: float = 0.01
+#: Default kB⁻¹ = ln(z_0m/z_0h) [1]: ln 10, z_0h = z_0m/10 (Brutsaert 1982, §5.3; Garratt &
+#: Hicks 1973 found kB⁻¹ ≈ 2 over vegetation).
+KB_INVERSE: float = math.log(10.0)
+#: Businger–Dyer γ of the unstable profiles, φ = (1 − γζ)^(−¼ or −½) (Dyer 1974). [1]
+_GAMMA_UNSTABLE = 16.0
+#: Beljaars & Holtslag (1991)'s stable coefficients a, b, c, d. [1]
+_BH_A, _BH_B, _BH_C, _BH_D = 1.0, 2.0 / 3.0, 5.0, 0.35
+
+
+def psi_momentum(stability: BatchIn) -> BatchOut:
+    r"""Integrated stability function for momentum, ψ_m(ζ).
+
+    Parameters
+    ----------
+    stability
+        ζ = z/L, the height over the Obukhov length (negative unstable). [1]
+
+    Returns
+    -------
+    ψ_m(ζ); zero at neutral, positive when unstable, negative when stable. [1]
+
+    Notes
+    -----
+    Unstable (ζ < 0), Paulson (1970) ([1]_) integrated from the Businger–Dyer
+    φ_m = (1 − 16ζ)^(−¼) ([3]_):
+
+    .. math:: \psi_m = 2\ln\frac{1+x}{2} + \ln\frac{1+x^2}{2} - 2\arctan x + \frac{\pi}{2},
+              \quad x = (1 - 16\zeta)^{1/4}
+
+    Stable (ζ ≥ 0), Beljaars & Holtslag (1991) ([2]_), a = 1, b = 2/3, c = 5, d = 0.35:
+
+    .. math:: \psi_m = -a\zeta - b\left(\zeta - \frac{c}{d}\right)e^{-d\zeta} - \frac{bc}{d}
+
+    Both branches are evaluated on clamped arguments, so value and gradient are finite for
+    every ζ (the slope jumps from −4 to −5 at ζ = 0).
+
+    References
+    ----------
+    .. [1] C. A. Paulson, "The mathematical representation of wind speed and temperature
+       profiles in the unstable atmospheric surface layer," J. Appl. Meteor., vol. 9,
+       pp. 857-861, 1970, doi:10.1175/1520-0450(1970)009<0857:TMROWS>2.0.CO;2.
+    .. [2] A. C. M. Beljaars and A. A. M. Holtslag, "Flux parameterization over land
+       surfaces for atmospheric models," J. Appl. Meteor., vol. 30, pp. 327-341, 1991,
+       doi:10.1175/1520-0450(1991)030<0327:FPOLSF>2.0.CO;2.
+    .. [3] A. J. Dyer, "A review of flux-profile relationships," Boundary-Layer Meteorol.,
+       vol. 7, pp. 363-372, 1974, doi:10.1007/BF00240838.
+
+    Examples
+    --------
+    >>> round(float(psi_momentum(-1.0)), 4), round(float(psi_momentum(1.0)), 4)
+    (1.1162, -4.2823)
+    """
+    zeta = _f(stability)
+    zu = jnp.minimum(zeta, 0.0)
+    zs = jnp.maximum(zeta, 0.0)
+    x = (1.0 - _GAMMA_UNSTABLE * zu) ** 0.25
+    unstable = (
+        2.0 * jnp.log(0.5 * (1.0 + x))
+        + jnp.log(0.5 * (1.0 + x * x))
+        - 2.0 * jnp.arctan(x)
+        + 0.5 * math.pi
+    )
+    a, b, c, d = _BH_A, _BH_B, _BH_C, _BH_D
+    stable = -a * zs - b * (zs - c / d) * jnp.exp(-d * zs) - b * c / d
+    return jnp.where(zeta < 0.0, unstable, stable)
+
+
+def psi_heat(stability: BatchIn) -> BatchOut:
+    r"""Integrated stability function for heat (and water vapour), ψ_h(ζ).
+
+    Parameters
+    ----------
+    stability
+        ζ = z/L (negative unstable). [1]
+
+    Returns
+    -------
+    ψ_h(ζ); zero at neutral. [1]
+
+    Notes
+    -----
+    Unstable, Paulson (1970) ([1]_) from φ_h = (1 − 16ζ)^(−½) (Dyer 1974):
+    ψ_h = 2 ln((1 + x²)/2), x = (1 − 16ζ)^¼. Stable, Beljaars & Holtslag (1991) ([2]_):
+
+    .. math:: \psi_h = -\left(1 + \frac{2a}{3}\zeta\right)^{3/2}
+              - b\left(\zeta - \frac{c}{d}\right)e^{-d\zeta} - \frac{bc}{d} + 1
+
+    The stable ψ_h grows as ζ^{3/2}, so the flux never collapses at a critical Richardson
+    number (Beljaars & Holtslag's reason for the form).
+
+    References
+    ----------
+    .. [1] C. A. Paulson, J. Appl. Meteor., vol. 9, pp. 857-861, 1970.
+    .. [2] A. C. M. Beljaars and A. A. M. Holtslag, J. Appl. Meteor., vol. 30,
+       pp. 327-341, 1991.
+
+    Examples
+    --------
+    >>> round(float(psi_heat(-1.0)), 4), round(float(psi_heat(1.0)), 4)
+    (1.8812, -4.4339)
+    """
+    zeta = _f(stability)
+    zu = jnp.minimum(zeta, 0.0)
+    zs = jnp.maximum(zeta, 0.0)
+    unstable = 2.0 * jnp.log(0.5 * (1.0 + jnp.sqrt(1.0 - _GAMMA_UNSTABLE * zu)))
+    a, b, c, d = _BH_A, _BH_B, _BH_C, _BH_D
+    stable = (
+        -((1.0 + 2.0 * a * zs / 3.0) ** 1.5) - b * (zs - c / d) * jnp.exp(-d * zs) - b * c / d + 1.0
+    )
+    return jnp.where(zeta < 0.0, unstable, stable)
+
+
+def _profile_integrals(zeta, z, z0m, z0h):
+    """Φ_m, Φ_h: ln(z/z0) − ψ(z/L) + ψ(z0/L), for momentum and heat [1]."""
+    phi_m = jnp.log(z / z0m) - psi_momentum(zeta) + psi_momentum(zeta * z0m / z)
+    phi_h = jnp.log(z / z0h) - psi_heat(zeta) + psi_heat(zeta * z0h / z)
+    return phi_m, phi_h
+
+
+def _stability_gap(zeta, args):
+    """g(ζ) = ζ Φ_h(ζ) − Ri_b Φ_m(ζ)²: zero at the Obukhov stability of the bulk Ri_b."""
+    rib, z, z0m, z0h = args
+    phi_m, phi_h = _profile_integrals(zeta, z, z0m, z0h)
+    return zeta * phi_h - rib * phi_m**2
+
+
+def _gap_and_slope(zeta, args):
+    """g(ζ) and dg/dζ, elementwise (forward mode: any shape)."""
+    return jax.jvp(lambda x: _stability_gap(x, args), (zeta,), (jnp.ones_like(zeta),))
+
+
+def _stability_newton(iterations, args):
+    """ζ by Newton's method on t = ln|ζ| (the sign is Ri_b's): t = ln|Ri_b Φ_m²/Φ_h|.
+
+    In t the equation is near-linear over the whole range (|ζ| from 10⁻⁶ to 10⁵): its
+    slope is 1 minus the elasticity d ln|F|/d ln|ζ|, above 1 when unstable and between 0
+    and 1 when stable; steps are capped at 3 in t.
+    """
+    rib, z, z0m, z0h = args
+    neutral = rib == 0.0
+    sign = jnp.where(rib < 0.0, -1.0, 1.0)
+    magnitude = jnp.where(neutral, 1.0, jnp.abs(rib))
+
+    def gap(t):
+        phi_m, phi_h = _profile_integrals(sign * jnp.exp(t), z, z0m, z0h)
+        return t - jnp.log(magnitude * phi_m**2 / phi_h)
+
+    phi_m0, phi_h0 = _profile_integrals(jnp.zeros_like(magnitude), z, z0m, z0h)
+    t0 = jnp.log(magnitude * phi_m0**2 / phi_h0)  # ln|ζ₀|, ζ₀ the neutral estimate
+
+    def body(_, t):
+        h, dh = jax.jvp(gap, (t,), (jnp.ones_like(t),))
+        step = -h / jnp.where(dh > 0.05, dh, 0.05)
+        return t + jnp.clip(jnp.where(jnp.isfinite(step), step, 0.0), -3.0, 3.0)
+
+    t = jax.lax.fori_loop(0, iterations, body, t0)
+    return jnp.where(neutral, 0.0, sign * jnp.exp(t))
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _stability(iterations, args):
+    return _stability_newton(iterations, args)
+
+
+@_stability.defjvp
+def _stability_jvp(iterations, primals, tangents):
+    (args,) = primals
+    (dargs,) = tangents
+    zeta = _stability_newton(iterations, args)
+    _, dg_dzeta = _gap_and_slope(zeta, args)
+    _, dg = jax.jvp(lambda a: _stability_gap(zeta, a), (args,), (dargs,))
+    return zeta, -dg / dg_dzeta  # the implicit-function theorem; iterations not unrolled
+
+
+def bulk_richardson_number(
+    surface_temperature: BatchIn,
+    air_temperature: BatchIn,
+    wind_speed: BatchIn,
+    measurement_height: BatchIn,
+) -> BatchOut:
+    r"""Bulk Richardson number between the surface and the measurement height.
+
+    Parameters
+    ----------
+    surface_temperature
+        T_s. [K]
+    air_temperature
+        T_a at the measurement height. [K]
+    wind_speed
+        u at the measurement height (> 0). [m s⁻¹]
+    measurement_height
+        z of the wind and air temperature. [m]
+
+    Returns
+    -------
+    Ri_b = g z (T_a − T_s) / (T_a u²); negative when the surface is warmer (unstable). [1]
+
+    Notes
+    -----
+    Temperatures stand for potential temperatures: the dry-adiabatic correction Γ_d z is
+    under 0.1 K at 10 m and is left out (docs/physics.md §4.8).
+
+    Examples
+    --------
+    >>> round(float(bulk_richardson_number(300.0, 290.0, 2.0, 2.0)), 4)
+    -0.1691
+    """
+    Ta = _f(air_temperature)
+    u = _f(wind_speed)
+    return GRAVITY * _f(measurement_height) * (Ta - _f(surface_temperature)) / (Ta * u * u)
+
+
+def obukhov_stability(
+    bulk_richardson: BatchIn,
+    measurement_height: BatchIn,
+    roughness_length: BatchIn,
+    heat_roughness_length: BatchIn,
+    *,
+    iterations: int = 6,
+) -> BatchOut:
+    r"""The stability ζ = z/L that makes Monin–Obukhov profiles reproduce a bulk Ri_b.
+
+    Parameters
+    ----------
+    bulk_richardson
+        Ri_b (:func:`bulk_richardson_number`). [1]
+    measurement_height
+        z. [m]
+    roughness_length
+        z_0m, for momentum. [m]
+    heat_roughness_length
+        z_0h, for heat. [m]
+    iterations
+        Fixed count of safeguarded Newton iterations (jit-friendly). [1]
+
+    Returns
+    -------
+    ζ = z/L. [1] Its derivatives are those of the root (the implicit-function theorem,
+    :func:`jax.custom_jvp`), in forward and reverse mode; the iterations are not unrolled.
+
+    Notes
+    -----
+    With u_* = κu/Φ_m and θ_* = κ(T_a − T_s)/Φ_h, L = u_*² T_a/(κ g θ_*), so
+
+    .. math:: \zeta = \mathrm{Ri}_b\,\frac{\Phi_m(\zeta)^2}{\Phi_h(\zeta)},\qquad
+              \Phi_x(\zeta) = \ln\frac{z}{z_{0x}} - \psi_x(\zeta) + \psi_x\!\left(
+              \frac{z_{0x}}{z}\zeta\right)
+
+    (e.g. [1]_ §4.2). It solves g(ζ) = ζ Φ_h − Ri_b Φ_m² = 0 by Newton's method from the
+    neutral estimate Ri_b Φ_m(0)²/Φ_h(0), kept in the root's bracket ([ζ₀, 0] unstable,
+    [ζ₀, ∞) stable). With Beljaars & Holtslag's stable functions a root exists for every
+    Ri_b > 0.
+
+    References
+    ----------
+    .. [1] J. R. Garratt, *The Atmospheric Boundary Layer*. Cambridge, U.K.: Cambridge Univ.
+       Press, 1992, ch. 3-4.
+
+    Examples
+    --------
+    >>> round(float(obukhov_stability(0.0, 10.0, 0.01, 0.001)), 6)
+    0.0
+    """
+    shape = jnp.broadcast_shapes(
+        *(
+            jnp.shape(v)
+            for v in (bulk_richardson, measurement_height, roughness_length, heat_roughness_length)
+        )
+    )
+    args = tuple(
+        jnp.broadcast_to(_f(v), shape)
+        for v in (bulk_richardson, measurement_height, roughness_length, heat_roughness_length)
+    )
+    return _stability(int(iterations), args)
+
+
+def aerodynamic_resistance_heat(
+    surface_temperature: BatchIn,
+    air_temperature: BatchIn,
+    wind_speed: BatchIn,
+    measurement_height: BatchIn,
+    roughness_length: BatchIn,
+    kb_inverse: BatchIn = 2.0,
+    *,
+    iterations: int = 6,
+) -> BatchOut:
+    r"""Aerodynamic resistance to heat transfer r_ah of Monin–Obukhov similarity.
+
+    Parameters
+    ----------
+    surface_temperature
+        T_s (radiometric surface temperature standing for the aerodynamic one). [K]
+    air_temperature
+        T_a at ``measurement_height``. [K]
+    wind_speed
+        u at ``measurement_height`` (> 0; floor it for calm air). [m s⁻¹]
+    measurement_height
+        z of wind and temperature above the surface (displacement height removed). [m]
+    roughness_length
+        z_0m. [m]
+    kb_inverse
+        kB⁻¹ = ln(z_0m/z_0h), so z_0h = z_0m e^(−kB⁻¹). [1]
+    iterations
+        Newton iterations of the stability (:func:`obukhov_stability`). [1]
+
+    Returns
+    -------
+    r_ah = Φ_m Φ_h / (κ² u). [s m⁻¹] The sensible heat flux is H = ρ c_p (T_s − T_a)/r_ah.
+
+    Notes
+    -----
+    Neutral limit: r_ah = ln(z/z_0m) ln(z/z_0h)/(κ² u) (the log law, [1]_ eq. 4.2.12).
+    docs/physics.md §4.8.
+
+    References
+    ----------
+    .. [1] W. Brutsaert, *Evaporation into the Atmosphere*. Dordrecht, The Netherlands:
+       Reidel, 1982, ch. 4.
+    .. [2] J. L. Monteith and M. H. Unsworth, *Principles of Environmental Physics*, 4th ed.
+       Oxford, U.K.: Academic Press, 2013, ch. 16.
+
+    Examples
+    --------
+    >>> r = aerodynamic_resistance_heat(290.0, 290.0, 2.0, 2.0, 0.01, 2.0)
+    >>> round(float(r), 3)  # neutral: ln(200) ln(200 e^2) / (0.16 × 2)
+    120.84
+    """
+    z = _f(measurement_height)
+    z0m = _f(roughness_length)
+    z0h = z0m * jnp.exp(-_f(kb_inverse))
+    u = _f(wind_speed)
+    rib = bulk_richardson_number(surface_temperature, air_temperature, u, z)
+    zeta = obukhov_stability(rib, z, z0m, z0h, iterations=iterations)
+    phi_m, phi_h = _profile_integrals(zeta, z, z0m, z0h)
+    return phi_m * phi_h / (VON_KARMAN**2 * u)
+
+
+class MoninObukhov(AbstractConvection):
+    r"""Bulk transfer with Monin–Obukhov similarity, h = ρ c_p / r_ah (physics.md §4.8).
+
+    ``ThermalModel(convection="monin_obukhov")``. The coefficient is ρ c_p/r_ah with
+    :func:`aerodynamic_resistance_heat` (log profiles, Businger–Dyer/Paulson unstable and
+    Beljaars–Holtslag stable functions, the Obukhov length solved in every evaluation),
+    ρ = p/(R_d T_a), combined with the free convection of a horizontal surface as the calm
+    limit, h = (h_MO³ + h_free³)^⅓ (the combination of §4.5): at u → 0 the similarity
+    flux vanishes, free convection does not. The latent heat of the thermal model uses the
+    same h, so the same resistance. Parameters (:meth:`required_params`):
+    ``roughness_length`` z_0m [m] and ``kb_inverse`` kB⁻¹ = ln(z_0m/z_0h) [1].
+
+    Attributes
+    ----------
+    measurement_height
+        Height of the wind and air-temperature measurements above the displacement
+        height. [m]
+    wind_speed_floor
+        u₀ of u_eff = (u² + u₀²)^½, which keeps Ri_b finite in calm air. [m s⁻¹]
+    free_convection
+        Add the calm-air free-convection limit (default True).
+    iterations
+        Newton iterations of the stability. [1]
+
+    Examples
+    --------
+    >>> mo = MoninObukhov(measurement_height=2.0)
+    >>> hoisted = {"roughness_length": 0.01, "kb_inverse": 2.0}
+    >>> round(float(mo.coefficient(290.0, 290.0, 2.0, 101325.0, hoisted)), 3)
+    10.136
+    """
+
+    measurement_height: float = eqx.field(default=2.0, static=True)
+    wind_speed_floor: float = eqx.field(default=0.1, static=True)
+    free_convection: bool = eqx.field(default=True, static=True)
+    iterations: int = eqx.field(default=6, static=True)
+
+    def __check_init__(self):
+        if not self.measurement_height > 0:
+            raise ValueError(
+                f"measurement_height must be positive [m]; got {self.measurement_height!r}"
+            )
+        if not self.wind_speed_floor > 0:
+            raise ValueError(f"wind_speed_floor must be > 0 [m s⁻¹]; got {self.wind_speed_floor!r}")
+
+    def required_params(self) -> tuple[str, ...]:
+        return ("roughness_length", "kb_inverse")
+
+    def coefficient(self, surface_temperature, air_temperature, wind_speed, pressure, hoisted):
+        Ts, Ta = _f(surface_temperature), _f(air_temperature)
+        u = jnp.sqrt(_f(wind_speed) ** 2 + self.wind_speed_floor**2)
+        r_ah = aerodynamic_resistance_heat(
+            Ts,
+            Ta,
+            u,
+            self.measurement_height,
+            hoisted["roughness_length"],
+            hoisted["kb_inverse"],
+            iterations=self.iterations,
+        )
+        h_mo = air_density(Ta, pressure) * SPECIFIC_HEAT_AIR / r_ah
+        if not self.free_convection:
+            return h_mo
+        props = air_properties(0.5 * (Ts + Ta), pressure, variant="constant")
+        free = _flat_plate_free(Ts, Ta, _f(1.0), props, 0.1, _STABILITY_WIDTH)
+        return combine_heat_transfer_coefficients(h_mo, free)

@@ -87,6 +87,7 @@ from invphys.models.convection import (
     AbstractConvection,
     FlatPlate,
     ForcedOnly,
+    MoninObukhov,
     SimpleConvection,
 )
 from invphys.models.solar import (
@@ -106,6 +107,7 @@ __all__ = [
     "FlatPlate",
     "SimpleConvection",
     "ForcedOnly",
+    "MoninObukhov",
     "CONDUCTION_MODELS",
     "CONVECTION_MODELS",
     "Drivers",
@@ -177,6 +179,10 @@ _CONVECTION_SHORTHANDS: Mapping[str, Callable[[ThermalModel], AbstractConvection
                 air=model.air,
                 wind_speed_floor=model.wind_speed_floor,
             ),
+            "monin_obukhov": lambda model: MoninObukhov(
+                measurement_height=model.measurement_height,
+                wind_speed_floor=model.wind_speed_floor,
+            ),
         }
     )
 )
@@ -189,6 +195,7 @@ _CONVECTION_FIELDS = (
     "air",
     "wind_speed_floor",
     "temperature_difference_floor",
+    "measurement_height",
 )
 
 #: ISO 6946 interior surface resistance R_si = 0.13 m² K W⁻¹ as a film coefficient.
@@ -687,7 +694,10 @@ class ThermalModel(eqx.Module):
         string shorthand, one of :data:`CONVECTION_MODELS` (built with this model's
         ``characteristic_length``, ``free_convection_length``, ``air`` and floors):
         ``"flat_plate"`` (forced flat plate + free convection, default), ``"simple"``
-        (eq. 16), ``"forced_only"`` (the paper's form, for reproduction). With a component
+        (eq. 16), ``"forced_only"`` (the paper's form, for reproduction),
+        ``"monin_obukhov"`` (bulk transfer with Monin–Obukhov similarity at
+        ``measurement_height``; params ``roughness_length`` [m] and ``kb_inverse`` [1]). With
+        a component
         object those fields must keep their defaults (set them on the component). The
         resolved component is :attr:`convection_component`.
     latent_heat
@@ -722,6 +732,8 @@ class ThermalModel(eqx.Module):
         to 20 for a wall).
     wind_speed_floor, temperature_difference_floor
         Smoothing of the convection coefficient at u = 0 and ΔT = 0. [m s⁻¹], [K]
+    measurement_height
+        Height of the wind and air temperature, for ``"monin_obukhov"``. [m]
     albedo_model
         ``"constant"`` (the ``albedo`` parameter) or ``"zenith"`` (Briegleb et al.'s zenith
         dependence with ``albedo`` its value at 60°, :func:`zenith_albedo`; needs
@@ -757,6 +769,7 @@ class ThermalModel(eqx.Module):
     slab_n_cells: int | None = eqx.field(default=None, static=True)
     wind_speed_floor: float = eqx.field(default=0.1, static=True)
     temperature_difference_floor: float = eqx.field(default=0.1, static=True)
+    measurement_height: float = eqx.field(default=2.0, static=True)
     albedo_model: str = eqx.field(default="constant", static=True)
     spin_up: str = eqx.field(default="none", static=True)
     spin_up_iterations: int = eqx.field(default=3, static=True)
@@ -838,6 +851,7 @@ class ThermalModel(eqx.Module):
         """Names ``params`` must hold for this configuration."""
         need = ["albedo", "emissivity"]
         need += self._conduction.required_params()
+        need += self._convection.required_params()
         if self.latent_heat:
             need.append("moisture_availability")
         if self.surface_heat_capacity:
@@ -897,6 +911,7 @@ class ThermalModel(eqx.Module):
             ("surface_temperature_initial", "K"),
             ("bottom_temperature", "K"),
             ("far_side_temperature", "K"),
+            ("roughness_length", "m"),
         ):
             if name in params:
                 check_positive(params[name], name, unit)
@@ -922,7 +937,8 @@ class ThermalModel(eqx.Module):
 
     def _h(self, Ts, a):
         """h at T_s for the step inputs ``a``: the component's coefficient times the scale."""
-        cv = self._convection.coefficient(Ts, a["Ta"], a["u"], a["p"], a["convection"])
+        hoisted = {**a["convection"], **a["convection_params"]}
+        cv = self._convection.coefficient(Ts, a["Ta"], a["u"], a["p"], hoisted)
         return a["scale"] * cv
 
     def _fluxes(self, Ts, a):
@@ -1076,6 +1092,7 @@ class ThermalModel(eqx.Module):
             "beta": P.get("moisture_availability", _f(0.0)),
             "cs": P.get("surface_heat_capacity", _f(0.0)),
             "dt": dt,
+            "convection_params": {k: P[k] for k in self._convection.required_params()},
         }
 
         def step(carry, x):
