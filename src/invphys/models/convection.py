@@ -92,6 +92,9 @@ __all__ = [
     "bulk_richardson_number",
     "obukhov_stability",
     "aerodynamic_resistance_heat",
+    "GUSTINESS_BETA",
+    "MIXED_LAYER_DEPTH",
+    "convective_velocity",
     "MoninObukhov",
 ]
 
@@ -1689,17 +1692,70 @@ def aerodynamic_resistance_heat(
     return phi_m * phi_h / (VON_KARMAN**2 * u)
 
 
+#: Beljaars (1995)'s gustiness: β of u_eff² = u² + (β w_*)² and the mixed-layer depth z_i
+#: of the convective velocity w_* = (g z_i H/(ρ c_p T))^⅓. [1], [m]
+GUSTINESS_BETA: float = 1.0
+MIXED_LAYER_DEPTH: float = 1000.0
+
+
+def convective_velocity(
+    sensible_heat_flux: BatchIn,
+    air_temperature: BatchIn,
+    density: BatchIn,
+    mixed_layer_depth: float = MIXED_LAYER_DEPTH,
+) -> BatchOut:
+    r"""Deardorff's convective velocity scale w_* of an unstable surface layer.
+
+    Parameters
+    ----------
+    sensible_heat_flux
+        H, positive upwards (negative values count as 0). [W m⁻²]
+    air_temperature
+        T_a. [K]
+    density
+        ρ of the air. [kg m⁻³]
+    mixed_layer_depth
+        z_i. [m]
+
+    Returns
+    -------
+    w_* = (g z_i max(H, 0)/(ρ c_p T_a))^⅓. [m s⁻¹]
+
+    Notes
+    -----
+    Beljaars (1995) ([1]_) adds β w_* to the wind, u_eff² = u² + (β w_*)², β = 1,
+    z_i = 1000 m, so that similarity keeps the free-convection flux of calm sunny hours
+    instead of an h that runs away or vanishes as u → 0 (docs/physics.md §4.8).
+
+    References
+    ----------
+    .. [1] A. C. M. Beljaars, "The parametrization of surface fluxes in large-scale
+       models under free convection," Q. J. R. Meteorol. Soc., vol. 121, pp. 255-270,
+       1995, doi:10.1002/qj.49712152203.
+
+    Examples
+    --------
+    >>> round(float(convective_velocity(200.0, 300.0, 1.0)), 3)
+    1.867
+    """
+    kinematic = jnp.maximum(_f(sensible_heat_flux), 0.0) / (_f(density) * SPECIFIC_HEAT_AIR)
+    # cube root of a non-negative value; its derivative is finite where H > 0
+    buoyancy = GRAVITY * mixed_layer_depth * kinematic / _f(air_temperature)
+    return jnp.where(buoyancy > 0.0, jnp.cbrt(jnp.where(buoyancy > 0.0, buoyancy, 1.0)), 0.0)
+
+
 class MoninObukhov(AbstractConvection):
     r"""Bulk transfer with Monin–Obukhov similarity, h = ρ c_p / r_ah (physics.md §4.8).
 
     ``ThermalModel(convection="monin_obukhov")``. The coefficient is ρ c_p/r_ah with
     :func:`aerodynamic_resistance_heat` (log profiles, Businger–Dyer/Paulson unstable and
     Beljaars–Holtslag stable functions, the Obukhov length solved in every evaluation),
-    ρ = p/(R_d T_a), combined with the free convection of a horizontal surface as the calm
-    limit, h = (h_MO³ + h_free³)^⅓ (the combination of §4.5): at u → 0 the similarity
-    flux vanishes, free convection does not. The latent heat of the thermal model uses the
-    same h, so the same resistance. Parameters (:meth:`required_params`):
-    ``roughness_length`` z_0m [m] and ``kb_inverse`` kB⁻¹ = ln(z_0m/z_0h) [1].
+    ρ = p/(R_d T_a). Calm air: the wind is u_eff = (u² + u₀² + (β w_*)²)^½ with Beljaars
+    (1995)'s convective velocity w_* of the flux itself (:func:`convective_velocity`,
+    ``gustiness_iterations`` fixed-point steps), the free-convection limit; stable calm
+    air keeps u₀. The latent heat of the thermal model uses the same h, so the same
+    resistance. Parameters (:meth:`required_params`): ``roughness_length`` z_0m [m] and
+    ``kb_inverse`` kB⁻¹ = ln(z_0m/z_0h) [1].
 
     Attributes
     ----------
@@ -1707,24 +1763,27 @@ class MoninObukhov(AbstractConvection):
         Height of the wind and air-temperature measurements above the displacement
         height. [m]
     wind_speed_floor
-        u₀ of u_eff = (u² + u₀²)^½, which keeps Ri_b finite in calm air. [m s⁻¹]
+        u₀, which keeps Ri_b finite in calm stable air. [m s⁻¹]
     free_convection
-        Add the calm-air free-convection limit (default True).
+        Add the convective velocity to the wind (default True).
     iterations
         Newton iterations of the stability. [1]
+    gustiness_iterations
+        Fixed-point steps of w_* (each contracts its error by ⅓ or more). [1]
 
     Examples
     --------
     >>> mo = MoninObukhov(measurement_height=2.0)
     >>> hoisted = {"roughness_length": 0.01, "kb_inverse": 2.0}
     >>> round(float(mo.coefficient(290.0, 290.0, 2.0, 101325.0, hoisted)), 3)
-    10.136
+    10.123
     """
 
     measurement_height: float = eqx.field(default=2.0, static=True)
     wind_speed_floor: float = eqx.field(default=0.1, static=True)
     free_convection: bool = eqx.field(default=True, static=True)
     iterations: int = eqx.field(default=6, static=True)
+    gustiness_iterations: int = eqx.field(default=4, static=True)
 
     def __check_init__(self):
         if not self.measurement_height > 0:
@@ -1739,19 +1798,26 @@ class MoninObukhov(AbstractConvection):
 
     def coefficient(self, surface_temperature, air_temperature, wind_speed, pressure, hoisted):
         Ts, Ta = _f(surface_temperature), _f(air_temperature)
-        u = jnp.sqrt(_f(wind_speed) ** 2 + self.wind_speed_floor**2)
-        r_ah = aerodynamic_resistance_heat(
-            Ts,
-            Ta,
-            u,
-            self.measurement_height,
-            hoisted["roughness_length"],
-            hoisted["kb_inverse"],
-            iterations=self.iterations,
-        )
-        h_mo = air_density(Ta, pressure) * SPECIFIC_HEAT_AIR / r_ah
+        rho_cp = air_density(Ta, pressure) * SPECIFIC_HEAT_AIR
+        u2 = _f(wind_speed) ** 2 + self.wind_speed_floor**2
+
+        def h_at(u):
+            r_ah = aerodynamic_resistance_heat(
+                Ts,
+                Ta,
+                u,
+                self.measurement_height,
+                hoisted["roughness_length"],
+                hoisted["kb_inverse"],
+                iterations=self.iterations,
+            )
+            return rho_cp / r_ah
+
+        h = h_at(jnp.sqrt(u2))
         if not self.free_convection:
-            return h_mo
-        props = air_properties(0.5 * (Ts + Ta), pressure, variant="constant")
-        free = _flat_plate_free(Ts, Ta, _f(1.0), props, 0.1, _STABILITY_WIDTH)
-        return combine_heat_transfer_coefficients(h_mo, free)
+            return h
+        rho = rho_cp / SPECIFIC_HEAT_AIR
+        for _ in range(self.gustiness_iterations):
+            w = GUSTINESS_BETA * convective_velocity(h * (Ts - Ta), Ta, rho)
+            h = h_at(jnp.sqrt(u2 + w * w))
+        return h
