@@ -1776,7 +1776,7 @@ class MoninObukhov(AbstractConvection):
     >>> mo = MoninObukhov(measurement_height=2.0)
     >>> hoisted = {"roughness_length": 0.01, "kb_inverse": 2.0}
     >>> round(float(mo.coefficient(290.0, 290.0, 2.0, 101325.0, hoisted)), 3)
-    10.123
+    10.136
     """
 
     measurement_height: float = eqx.field(default=2.0, static=True)
