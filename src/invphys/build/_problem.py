@@ -71,7 +71,11 @@ def build_problem(run: Run) -> Problem:
     scene = _scene(run, {n: _drivers(run, p, drv, cos_zen[n]) for n, p in planes.items()})
     params = run.params_by_name()
     observations = _observations(run, a, b)
-    noise_priors = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    # a sensor's calibration parameters (``<sensor>.offset``) are fitted with the physics;
+    # its noise parameters (``sigma_<sensor>``, ``rho_<sensor>``) go to the noise model
+    sensor_params = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    params.update({k: p for k, p in sensor_params.items() if "." in k})
+    noise_priors = {k: p for k, p in sensor_params.items() if "." not in k}
     if run.rgb_sensors:
         scene, params, observations = _add_rgb(
             run, scene, params, observations, (a, b), zen, az, sw
@@ -163,6 +167,8 @@ def _sensor_model(sen, albedo_model: str = "constant"):
         return sc.LongwaveUpSensor(**common)
     if sen.kind == "reflected_shortwave":
         return sc.ReflectedShortwaveSensor(**common, albedo_model=albedo_model)
+    if sen.kind in sc.FLUX_KINDS:
+        return sc.SurfaceFluxSensor(**common, flux=sen.kind)
     kw: dict[str, Any] = {} if sen.band is None else {"band": tuple(sen.band)}
     return sc.BandRadianceSensor(**common, **kw)
 

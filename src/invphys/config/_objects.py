@@ -143,15 +143,19 @@ class Calibration:
     offset: float
     assumed_emissivity: float | None
     reflected_temperature: float | None
+    #: The instrument's stated accuracy (1 sd of its offset), SI; ``None``: not given.
+    offset_sd: float | None = None
+    #: Whether the offset is a free parameter ``<sensor>.offset`` (prior N(0, offset_sd)).
+    offset_fit: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
 class Sensor:
     """One sensor: what it measured, from which log column, which surface it sees, its noise
     model and calibration. ``params`` holds any noise or calibration parameter the run file
-    made a fitted or explicitly specified :class:`~invphys.fit.Param`, named as
-    :class:`invphys.fit.Problem` names them (``sigma_<sensor>``, ``rho_<sensor>``,
-    ``gain_<sensor>``, ``offset_<sensor>``)."""
+    made a fitted or explicitly specified :class:`~invphys.fit.Param`: the noise ones named
+    as :class:`invphys.fit.Problem` names them (``sigma_<sensor>``, ``rho_<sensor>``), a
+    fitted calibration offset as the scene reads it (``<sensor>.offset``)."""
 
     name: str
     kind: str

@@ -954,6 +954,10 @@ def _read_log_sensor(ctx: _Ctx, st: _Table, kind: str, context: Mapping):
     )
     noise, nparams = _read_noise(st, s.name, unit)
     cal, cal_s = _read_calibration(ctx, st, kind, unit)
+    if cal.offset_fit and cal.offset_sd is not None:
+        nparams[f"{s.name}.offset"] = Param(
+            0.0, prior=Normal(0.0, cal.offset_sd), unit=SI_UNITS[qkind]
+        )
     st.done()
     sensor = Sensor(
         s.name,
@@ -995,7 +999,13 @@ def _read_noise(st: _Table, name: str, unit) -> tuple[NoiseSpec, dict[str, Param
 def _read_calibration(ctx: _Ctx, st: _Table, kind: str, unit) -> tuple[Calibration, dict]:
     ct = st.table("calibration")
     if ct is None:
-        none = dict(gain=1.0, offset=0.0, assumed_emissivity=None, reflected_temperature=None)
+        none = dict(
+            gain=1.0,
+            offset=0.0,
+            offset_sd=None,
+            assumed_emissivity=None,
+            reflected_temperature=None,
+        )
         return Calibration(1.0, 0.0, None, None), none
     c = convert(ct, CalibrationSpec, {"kind": kind})
     rtemp = None
@@ -1015,8 +1025,11 @@ def _read_calibration(ctx: _Ctx, st: _Table, kind: str, unit) -> tuple[Calibrati
                 expected="a temperature within [150, 400] K",
                 found=f"{rtemp:g} K",
             )
-    offset = float(unit.difference_to_si(c.offset))
-    return Calibration(c.gain, offset, c.assumed_emissivity, rtemp), dataclasses.asdict(c)
+    fit = c.offset == "fit"
+    offset = 0.0 if fit else float(unit.difference_to_si(float(c.offset)))
+    sd = None if c.offset_sd is None else float(unit.difference_to_si(c.offset_sd))
+    cal = Calibration(c.gain, offset, c.assumed_emissivity, rtemp, offset_sd=sd, offset_fit=fit)
+    return cal, dataclasses.asdict(c)
 
 
 def _read_video_sensor(ctx: _Ctx, st: _Table, context: Mapping):

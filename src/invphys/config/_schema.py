@@ -73,9 +73,13 @@ __all__ = [
 
 SENSOR_KINDS = (
     "band_radiance",
+    "ground_heat_flux",
+    "latent_heat_flux",
     "longwave_up",
+    "net_radiation",
     "reflected_shortwave",
     "rgb",
+    "sensible_heat_flux",
     "surface_temperature",
 )
 SHADING = ("none", "logged")
@@ -112,6 +116,10 @@ SENSOR_QUANTITY = {
     "longwave_up": "longwave_up",
     "band_radiance": "band_radiance",
     "reflected_shortwave": "shortwave_up",
+    "sensible_heat_flux": "sensible_heat_flux",
+    "latent_heat_flux": "latent_heat_flux",
+    "ground_heat_flux": "ground_heat_flux",
+    "net_radiation": "net_radiation",
 }
 
 
@@ -160,6 +168,18 @@ def _read_convection_scale(t: _Table, name: str, default: float) -> float | str:
             name, value=cs, cls=PhysicalRangeError, expected="a positive factor", found=f"{cs:g}"
         )
     return cs if isinstance(cs, str) else float(cs)
+
+
+def _read_offset(t: _Table, name: str, default: float) -> float | str:
+    off = t.data.get(name, default)
+    if isinstance(off, bool) or not (_is_number(off) or off == "fit"):
+        raise t.err(
+            name,
+            value=off,
+            expected='a number in the sensor\'s unit (fixed) or "fit" (with offset_sd)',
+            found=_toml_repr(off),
+        )
+    return off if isinstance(off, str) else float(off)
 
 
 def _read_wind_speed(t: _Table, name: str, default: None) -> float | None:
@@ -906,8 +926,10 @@ class SensorSpec:
         "str",
         "`surface_temperature` (contact or converted radiometric T_s), `longwave_up` (broadband "
         "pyrgeometer looking down: ε σ T_s⁴ + (1 − ε) L↓), `band_radiance` (a camera band), "
-        "`reflected_shortwave` (pyranometer looking down), `rgb` (a visible camera: own keys "
-        "below)",
+        "`reflected_shortwave` (pyranometer looking down), `sensible_heat_flux` and "
+        "`latent_heat_flux` (eddy covariance: the model's H and LE, positive upwards), "
+        "`ground_heat_flux` (G into the ground at the surface), `net_radiation` (net "
+        "radiometer), `rgb` (a visible camera: own keys below)",
         choices=SENSOR_KINDS,
     )
     log: str = key("str", "a log name")
@@ -994,6 +1016,18 @@ class NoiseSpec:
     __rules__ = (_rho_only_for_ar1,)
 
 
+def _fitted_offset_needs_sd(t: _Table, values: Mapping, ctx: Mapping) -> None:
+    """A fitted offset needs its prior: the instrument's stated accuracy."""
+    if values["offset"] == "fit" and values["offset_sd"] is None:
+        raise t.err(
+            "offset",
+            value="fit",
+            what='a fitted offset needs the instrument\'s accuracy as its prior',
+            expected='offset_sd = <the stated accuracy, in the sensor\'s unit> beside offset = "fit"',
+            found="no offset_sd",
+        )
+
+
 def _camera_conversion_rules(t: _Table, values: Mapping, ctx: Mapping) -> None:
     aem, rt = values["assumed_emissivity"], values["reflected_temperature"]
     if (aem is not None or rt is not None) and ctx["kind"] != "surface_temperature":
@@ -1016,7 +1050,24 @@ class CalibrationSpec:
     """``[sensors.calibration]``: signal = gain × model + offset, and a camera's conversion."""
 
     gain: float = key("number", "> 0", 1.0, check=positive("a positive gain"))
-    offset: float = key("number", "in the sensor's unit", 0.0, unit="sensor unit")
+    offset: float | str = key(
+        "number",
+        'in the sensor\'s unit, or `"fit"`: a free `<sensor>.offset` parameter with a normal '
+        "prior of mean 0 and sd `offset_sd`",
+        0.0,
+        unit="sensor unit",
+        type_doc='number or `"fit"`',
+        reader=_read_offset,
+    )
+    offset_sd: float | None = key(
+        "number",
+        "the instrument's stated accuracy (1 sd of its offset), > 0; needed with "
+        '`offset = "fit"` (the prior of the fitted offset)',
+        None,
+        unit="sensor unit",
+        check=positive("a positive accuracy"),
+        default_doc="none",
+    )
     assumed_emissivity: float | None = key(
         "number",
         "(0, 1]: the emissivity a camera that converted to temperature assumed (with "
@@ -1032,7 +1083,7 @@ class CalibrationSpec:
     )
     reflected_temperature_unit: str = key("str", "its unit", "K")
 
-    __rules__ = (_camera_conversion_rules,)
+    __rules__ = (_camera_conversion_rules, _fitted_offset_needs_sd)
 
 
 def _video_kind(t: _Table, values: Mapping, ctx: Mapping) -> None:

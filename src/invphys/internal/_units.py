@@ -307,6 +307,16 @@ QUANTITIES: dict[str, Quantity] = {
             "longwave_up", "irradiance", 50.0, 1000.0, None, None, "upwelling longwave irradiance"
         ),
         Quantity(
+            "sensible_heat_flux", "irradiance", -600.0, 1200.0, None, None, "sensible heat flux H"
+        ),
+        Quantity(
+            "latent_heat_flux", "irradiance", -400.0, 1200.0, None, None, "latent heat flux LE"
+        ),
+        Quantity(
+            "ground_heat_flux", "irradiance", -600.0, 800.0, None, None, "ground heat flux G"
+        ),
+        Quantity("net_radiation", "irradiance", -400.0, 1400.0, None, None, "net radiation R_n"),
+        Quantity(
             "interior_air_temperature",
             "temperature",
             150.0,

@@ -43,7 +43,9 @@ __all__ = [
     "RGBChannelSensor",
     "ReflectedShortwaveSensor",
     "Scene",
+    "FLUX_KINDS",
     "Surface",
+    "SurfaceFluxSensor",
     "SurfaceTemperatureSensor",
 ]
 
@@ -230,6 +232,46 @@ class ReflectedShortwaveSensor(AbstractSensor):
         return self._calibrate(albedo * drivers.shortwave, values)
 
 
+#: The surface-energy-budget fluxes a :class:`SurfaceFluxSensor` observes (its ``flux``).
+FLUX_KINDS = ("sensible_heat_flux", "latent_heat_flux", "ground_heat_flux", "net_radiation")
+
+
+class SurfaceFluxSensor(AbstractSensor):
+    r"""A flux measurement of the surface's energy budget (docs/physics.md §6.6). [W m⁻²]
+
+    ``flux`` is one of :data:`FLUX_KINDS`:
+
+    - ``"sensible_heat_flux"``: H = h (T_s − T_a), positive upwards (eddy covariance);
+    - ``"latent_heat_flux"``: LE of the model's latent heat (zero when it is off);
+    - ``"ground_heat_flux"``: G, the heat conducted into the ground below the surface
+      (a heat-flux plate at the surface; positive downwards);
+    - ``"net_radiation"``: R_n = (1 − a) SW + ε LW↓ − ε σ T_s⁴ (a net radiometer).
+
+    Each is the model's own term of the balance (``ThermalResult``), so R_n = H + LE + G
+    (+ storage) holds for the predictions at every step.
+    """
+
+    unit: str = eqx.field(default="W m-2", static=True)
+    flux: str = eqx.field(default="sensible_heat_flux", static=True)
+
+    def __check_init__(self):
+        if self.flux not in FLUX_KINDS:
+            raise ValueError(f"flux must be one of {FLUX_KINDS}; got {self.flux!r}")
+
+    def predict(self, result: ThermalResult, values, drivers: Drivers):
+        """The predicted flux. [W m⁻²]"""
+        del drivers
+        if self.flux == "sensible_heat_flux":
+            x = result.convection
+        elif self.flux == "latent_heat_flux":
+            x = result.latent_heat
+        elif self.flux == "ground_heat_flux":
+            x = result.conduction
+        else:
+            x = result.shortwave_absorbed + result.longwave_absorbed - result.longwave_emitted
+        return self._calibrate(x, values)
+
+
 class Scene(eqx.Module):
     """Surfaces and the sensors that see them.
 
@@ -240,7 +282,7 @@ class Scene(eqx.Module):
     sensors
         Tuple of sensors (:class:`LongwaveUpSensor`, :class:`SurfaceTemperatureSensor`,
         :class:`BandRadianceSensor`, :class:`CameraTemperatureSensor`,
-        :class:`ReflectedShortwaveSensor`).
+        :class:`ReflectedShortwaveSensor`, :class:`SurfaceFluxSensor`).
 
     Examples
     --------
