@@ -136,7 +136,9 @@ def _synthetic(problem: Problem, truth, seed=3, offset=0.0):
         if o.name == "lw":
             y = y + offset
         obs.append(Observation(o.name, y, unit=o.unit, noise="white", sigma=SIGMA[o.name]))
-    return Problem(problem.predict, problem.physical_params, obs, scene=problem.scene), pred
+    scales = {o.name: SIGMA[o.name] for o in obs}  # residuals in units of each sensor's σ
+    new = Problem(problem.predict, problem.physical_params, obs, scales=scales, scene=problem.scene)
+    return new, pred
 
 
 def test_flux_predictions_close_the_energy_budget(folder):

@@ -10,6 +10,7 @@ table. Takes 10–40 minutes on a 2-core CPU.
 """
 
 import dataclasses
+import sys
 import tempfile
 from pathlib import Path
 
@@ -22,6 +23,23 @@ from invphys.demo import _demo_path, _ls_summary  # noqa: E402
 from invphys.fit._problem import fit_problem  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
+
+#: The pyrgeometer's offset freed with a prior of the instrument's accuracy (3 W m-2).
+OFFSET = """
+[sensors.calibration]
+offset = "fit"
+offset_sd = 3.0
+"""
+
+
+def monin_obukhov(text):
+    """soil_column.toml with Monin-Obukhov convection (SURFRAD: wind and T_a at 10 m)."""
+    text = text.replace('convection = "flat_plate"', 'convection = "monin_obukhov"')
+    text = text.replace('convection_scale = "fit"', "measurement_height = 10.0")
+    old = text[text.index("[surfaces.parameters.convection_scale]") :]
+    old = old[: old.index("[[sensors]]")]
+    new = "[surfaces.parameters.roughness_length]\nvalue = 0.01\nlower = 1e-4\nupper = 0.5\n\n"
+    return text.replace(old, new)
 
 
 def fit(run, noise):
@@ -41,11 +59,20 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         constant = Path(tmp) / "soil_constant_albedo.toml"
         constant.write_text(text.replace('albedo_model = "zenith"', 'albedo_model = "constant"'))
+        offset = Path(tmp) / "soil_offset.toml"
+        offset.write_text(text + OFFSET)
+        mo = Path(tmp) / "soil_offset_mo.toml"
+        mo.write_text(monin_obukhov(text) + OFFSET)
         runs = {
             "demo (interior node)": load_run(_demo_path()),
             "soil column, cyclic": load_run(constant),
             "soil column, cyclic, zenith albedo": load_run(HERE / "soil_column.toml"),
+            "  + pyrgeometer offset (sd 3 W m-2)": load_run(offset),
+            "  + offset + Monin-Obukhov": load_run(mo),
         }
+        only = sys.argv[1:]
+        if only:
+            runs = {k: v for i, (k, v) in enumerate(runs.items()) if str(i) in only or i == 0}
         base = {}
         for name, run in runs.items():
             for noise in ("white", "ar1"):

@@ -513,6 +513,8 @@ def material_presets() -> dict[str, dict[str, float]]:
         "heat_capacity",
         "thermal_inertia",
         "moisture_availability",
+        "roughness_length",
+        "kb_inverse",
     )
     out: dict[str, dict[str, float]] = {}
     for name in _materials_mod.MATERIALS:

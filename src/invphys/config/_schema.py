@@ -1022,7 +1022,7 @@ def _fitted_offset_needs_sd(t: _Table, values: Mapping, ctx: Mapping) -> None:
         raise t.err(
             "offset",
             value="fit",
-            what='a fitted offset needs the instrument\'s accuracy as its prior',
+            what="a fitted offset needs the instrument's accuracy as its prior",
             expected='offset_sd = <the stated accuracy, in the sensor\'s unit> beside offset = "fit"',
             found="no offset_sd",
         )

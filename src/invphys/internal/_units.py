@@ -312,9 +312,7 @@ QUANTITIES: dict[str, Quantity] = {
         Quantity(
             "latent_heat_flux", "irradiance", -400.0, 1200.0, None, None, "latent heat flux LE"
         ),
-        Quantity(
-            "ground_heat_flux", "irradiance", -600.0, 800.0, None, None, "ground heat flux G"
-        ),
+        Quantity("ground_heat_flux", "irradiance", -600.0, 800.0, None, None, "ground heat flux G"),
         Quantity("net_radiation", "irradiance", -400.0, 1400.0, None, None, "net radiation R_n"),
         Quantity(
             "interior_air_temperature",

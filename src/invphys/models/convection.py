@@ -1817,7 +1817,9 @@ class MoninObukhov(AbstractConvection):
         if not self.free_convection:
             return h
         rho = rho_cp / SPECIFIC_HEAT_AIR
-        for _ in range(self.gustiness_iterations):
+
+        def gust(_, h):
             w = GUSTINESS_BETA * convective_velocity(h * (Ts - Ta), Ta, rho)
-            h = h_at(jnp.sqrt(u2 + w * w))
-        return h
+            return h_at(jnp.sqrt(u2 + w * w))
+
+        return jax.lax.fori_loop(0, self.gustiness_iterations, gust, h)

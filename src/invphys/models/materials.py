@@ -16,8 +16,9 @@ A vegetated surface's albedo and emissivity are the canopy's; its k, ρ and c_p 
 the soil (or forest floor) beneath, which stores the heat that the ``semi_infinite`` model's
 thermal inertia describes. The canopy's own heat storage (biomass, air) is not in these
 numbers: for tall canopies add ``surface_heat_capacity = true`` and fit the thermal inertia.
-No preset carries a roughness length; the convection model's ``characteristic_length`` and
-``convection_scale`` stand for it.
+The soil and vegetation presets carry a roughness length for momentum z_0m and kB⁻¹ =
+ln(z_0m/z_0h) for ``convection = "monin_obukhov"`` (docs/physics.md §4.8); the plate
+correlations' ``characteristic_length`` and ``convection_scale`` stand for them otherwise.
 
 Sources (abbreviated in each preset's ``source``):
 
@@ -33,6 +34,13 @@ Sources (abbreviated in each preset's ``source``):
   *Q. J. R. Meteorol. Soc.* 85, 386–392, 1959, doi:10.1002/qj.49708536607 — crop albedos
   (maximum reflection coefficients of grass, lucerne, potatoes, sugar beet and wheat 0.25–0.27,
   lower in early growth).
+- [Wieringa] J. Wieringa, "Representative roughness parameters for homogeneous terrain",
+  *Boundary-Layer Meteorol.* 63, 323–363, 1993, doi:10.1007/BF00705357 — z_0m of bare
+  soil (0.001–0.005 m), short grass (0.008–0.03 m), crops (0.04–0.2 m), forests (0.8–1.6 m).
+- [Garratt] J. R. Garratt and B. B. Hicks, "Momentum, heat and water vapour transfer to and
+  from natural and artificial surfaces", *Q. J. R. Meteorol. Soc.* 99, 680–687, 1973,
+  doi:10.1002/qj.49709942209 — kB⁻¹ ≈ 2 over vegetation; larger (≈ 5–10) over bluff-rough
+  bare surfaces (Brutsaert 1982, *Evaporation into the Atmosphere*, §5.3).
 - [Sutherland] R. A. Sutherland, "Broadband and spectral emissivities (2–18 µm) of some
   natural soils and vegetation", *J. Atmos. Oceanic Technol.* 3, 199–202, 1986 — grass
   broadband emissivity 0.97–0.99.
@@ -73,6 +81,10 @@ class Material:
         Where the values come from.
     notes
         Assumptions and caveats.
+    roughness_length
+        z_0m for Monin–Obukhov convection, or ``None``. [m]
+    kb_inverse
+        kB⁻¹ = ln(z_0m/z_0h), or ``None``. [1]
     """
 
     name: str
@@ -83,6 +95,10 @@ class Material:
     albedo_range: tuple[float, float]
     source: str
     notes: str = ""
+    #: Roughness length for momentum z_0m [m] (``None``: not tabulated).
+    roughness_length: float | None = None
+    #: kB⁻¹ = ln(z_0m/z_0h) [1] (``None``: not tabulated).
+    kb_inverse: float | None = None
 
     def __post_init__(self):
         for field in ("thermal_conductivity", "density", "specific_heat"):
@@ -131,9 +147,10 @@ class Material:
         """Starting values for :class:`invphys.models.thermal.ThermalModel` params.
 
         Returns ``albedo`` (mid-range), ``emissivity``, ``thermal_conductivity``,
-        ``density``, ``specific_heat`` and ``thermal_inertia``.
+        ``density``, ``specific_heat`` and ``thermal_inertia``, and ``roughness_length``
+        and ``kb_inverse`` where the preset has them.
         """
-        return {
+        out = {
             "albedo": self.albedo,
             "emissivity": self.emissivity,
             "thermal_conductivity": self.thermal_conductivity,
@@ -141,6 +158,10 @@ class Material:
             "specific_heat": self.specific_heat,
             "thermal_inertia": self.thermal_inertia,
         }
+        for k in ("roughness_length", "kb_inverse"):
+            if getattr(self, k) is not None:
+                out[k] = getattr(self, k)
+        return out
 
 
 _PRESETS = (
@@ -160,6 +181,8 @@ _PRESETS = (
             "saturated soils (ρ 1600-2000 kg m⁻³, c 800-1550 J kg⁻¹ K⁻¹). The paper's k is "
             "high for turf; it describes the soil beneath."
         ),
+        roughness_length=0.01,
+        kb_inverse=2.0,  # Wieringa 1993 (short grass 0.008-0.03 m); Garratt & Hicks 1973 (kB⁻¹ ≈ 2)
     ),
     Material(
         name="concrete",
@@ -216,6 +239,8 @@ _PRESETS = (
             "Oke's soil albedo spans 0.05 (dark, wet) to 0.40 (light, dry) and ε 0.90-0.98; "
             "the split into a dry range and ε = 0.92 is assumed."
         ),
+        roughness_length=0.003,
+        kb_inverse=5.0,  # Wieringa 1993 (bare soil 0.001-0.005 m); kB⁻¹ from the 5-10 of bluff-rough bare surfaces (Brutsaert 1982), its low end
     ),
     Material(
         name="wet_soil",
@@ -226,6 +251,8 @@ _PRESETS = (
         albedo_range=(0.05, 0.15),
         source="Oke 1987 Table 4.1 (sandy soil, 40 % pore space, saturated); Table 1.1 (soils)",
         notes="The wet albedo range and ε = 0.98 are the wet end of Oke's soil ranges (assumed).",
+        roughness_length=0.003,
+        kb_inverse=5.0,  # as dry_soil
     ),
     Material(
         name="crop",
@@ -244,6 +271,8 @@ _PRESETS = (
             "k = 0.25, ρ 1600, c_p 890. ε = 0.95 is the middle of Oke's range. Oke's values "
             "are recalled from the book's tables, not re-checked against it in this session."
         ),
+        roughness_length=0.08,
+        kb_inverse=2.0,  # Wieringa 1993 (crops 0.04-0.2 m); Garratt & Hicks 1973
     ),
     Material(
         name="grassland",
@@ -262,6 +291,8 @@ _PRESETS = (
             "preset is the paper's watered turf over moist soil (k 1.2). Oke's values are "
             "recalled from the book's tables, not re-checked against it in this session."
         ),
+        roughness_length=0.02,
+        kb_inverse=2.0,  # Wieringa 1993 (grass 0.008-0.03 m, longer grass more); Garratt & Hicks 1973
     ),
     Material(
         name="forest_canopy",
@@ -281,6 +312,8 @@ _PRESETS = (
             "air: add surface_heat_capacity). Oke's values are recalled from the book's tables, "
             "not re-checked against it in this session."
         ),
+        roughness_length=1.0,
+        kb_inverse=2.0,  # Wieringa 1993 (forests 0.8-1.6 m); Garratt & Hicks 1973
     ),
     Material(
         name="snow",
