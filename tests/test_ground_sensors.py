@@ -197,3 +197,24 @@ def test_monin_obukhov_parameters_and_measurement_height_reach_the_model(folder)
     model = build_problem(run).scene.surfaces[0].model
     assert model.convection_component.measurement_height == 10.0
     assert math.isclose(model.measurement_height, 10.0)
+
+
+def test_offset_variant_takes_the_run_files_accuracy():
+    from types import SimpleNamespace
+
+    from invphys.config._objects import Calibration
+    from invphys.report._adequacy import STATED_ACCURACY, offset_accuracy
+
+    sensors = [
+        SimpleNamespace(name="a", kind="longwave_up", calibration=Calibration(1, 0, None, None)),
+        SimpleNamespace(
+            name="b", kind="longwave_up", calibration=Calibration(1, 0, None, None, offset_sd=7.0)
+        ),
+        SimpleNamespace(
+            name="c",
+            kind="longwave_up",
+            calibration=Calibration(1, 0, None, None, offset_sd=3.0, offset_fit=True),
+        ),
+    ]
+    # the stated accuracy where the run file gives it; no variant for a fitted offset
+    assert offset_accuracy(sensors) == {"a": STATED_ACCURACY["longwave_up"], "b": 7.0}

@@ -38,8 +38,20 @@ _UNITS = {"longwave_up": "W m-2", "reflected_shortwave": "W m-2", "surface_tempe
 
 
 def offset_accuracy(sensors: Sequence[Any]) -> dict[str, float]:
-    """Sensor name → stated offset accuracy (:data:`STATED_ACCURACY`) for a run's log sensors."""
-    return {s.name: STATED_ACCURACY[s.kind] for s in sensors if s.kind in STATED_ACCURACY}
+    """Sensor name → stated offset accuracy for a run's log sensors: the run file's
+    ``[sensors.calibration] offset_sd`` where given, else :data:`STATED_ACCURACY`; none for a
+    sensor whose offset is already fitted (``offset = "fit"``)."""
+    out = {}
+    for s in sensors:
+        cal = getattr(s, "calibration", None)
+        if getattr(cal, "offset_fit", False):
+            continue
+        stated = getattr(cal, "offset_sd", None)
+        if stated is not None:
+            out[s.name] = float(stated)
+        elif s.kind in STATED_ACCURACY:
+            out[s.name] = STATED_ACCURACY[s.kind]
+    return out
 
 
 def _g(x: float | None, digits: int = 3) -> str:
