@@ -1,7 +1,7 @@
 """Issue 23: flux sensors (H, LE, G, R_n) and a sensor offset fitted under a prior.
 
 Synthetic data: the project's forward model on the real SURFRAD Alamosa day's weather
-(examples/your-own-csv/weather.csv, 10-minute steps) with ``convection = "monin_obukhov"``
+(examples/your-own-csv/weather.csv, at 30-minute steps) with ``convection = "monin_obukhov"``
 and the latent heat on, at known parameters (``TRUTH``), plus Gaussian noise. The tests
 check what must hold whatever the code computes: the closure R_n = H + LE + G of the
 predicted fluxes (energy conservation), that intervals cover the truth, and that eddy-
@@ -54,7 +54,7 @@ convection = "monin_obukhov"
 measurement_height = 10.0
 conduction = "semi_infinite"
 latent_heat = true
-time_step = "10min"
+time_step = "30min"
 
 [[surfaces]]
 name = "ground"
@@ -160,6 +160,10 @@ def test_eddy_covariance_narrows_the_convection_parameters(folder):
     fit_f = fit_problem(fused, rounds=0).result
     for name in ("roughness_length", "moisture_availability"):
         se_a, se_f = fit_a.stderr[name], fit_f.stderr[name]
+        print(
+            f"{name}: se LW alone {se_a:.4g}, fused {se_f:.4g} (x{se_a / se_f:.1f}); "
+            f"fused {fit_f.values[name]:.4g}, truth {TRUTH[name]:.4g}"
+        )
         assert se_a >= 3.0 * se_f, (name, se_a, se_f)
         assert abs(fit_f.values[name] - TRUTH[name]) < 3.0 * se_f, (name, fit_f.values[name])
 
