@@ -173,11 +173,12 @@ def test_fitted_offset_has_the_instruments_prior_and_covers_the_truth(folder):
     cal = 'calibration = { offset = "fit", offset_sd = 3.0 }'
     base = _problem(folder, ["lw", "h", "le"], calibration=cal, tag="offset")
     p = base.physical_params["lw.offset"]
-    assert isinstance(p.prior, Normal) and (p.prior.mu, p.prior.sigma) == (0.0, 3.0)
+    assert isinstance(p.prior, Normal) and (p.prior.mean, p.prior.sd) == (0.0, 3.0)
     assert not p.fixed and p.value == 0.0
     problem, _ = _synthetic(base, TRUTH, offset=4.0)
     fit = fit_problem(problem, rounds=0, use_priors=True).result
     est, se = fit.values["lw.offset"], fit.stderr["lw.offset"]
+    print(f"lw.offset: {est:.3g} ± {se:.3g} W m-2 (truth 4, prior sd 3)")
     assert se < 3.0  # the data add to the prior
     assert abs(est - 4.0) < 3.0 * se, (est, se)
     # the MAP estimate is pulled towards the prior mean 0, never past the truth
