@@ -187,6 +187,7 @@ def test_calm_wind_free_convection_limit_is_beljaars_gustiness(Ts, u):
     np.testing.assert_allclose(float(default.coefficient(Ts, Ta, u, p, PARAMS)), ref, rtol=1e-3)
 
 
+@pytest.mark.slow  # compiles the simulation and its gradient (about 1-5 min on 2 cores)
 def test_thermal_model_with_monin_obukhov_closes_the_balance_and_differentiates():
     n = 96
     t = np.arange(n) * 900.0
