@@ -60,7 +60,11 @@ def build_problem(run: Run) -> Problem:
     """
     a, b = run.longest_segment
     scene, params, observations, (zen, az, sw) = _scene_on(run, slice(a, b))
-    noise_priors = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    # a sensor's calibration parameters (``<sensor>.offset``) are fitted with the physics;
+    # its noise parameters (``sigma_<sensor>``, ``rho_<sensor>``) go to the noise model
+    sensor_params = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    params.update({k: p for k, p in sensor_params.items() if "." in k})
+    noise_priors = {k: p for k, p in sensor_params.items() if "." not in k}
     if run.rgb_sensors:
         scene, params, observations = _add_rgb(
             run, scene, params, observations, (a, b), zen, az, sw
@@ -101,6 +105,7 @@ def thermal_model(run: Run, albedo_model: str = "constant") -> ThermalModel:
         surface_heat_capacity=m.surface_heat_capacity,
         shading=m.shading == "logged",
         characteristic_length=m.characteristic_length,
+        measurement_height=m.measurement_height,
         slab_bottom=m.slab_bottom or "adiabatic",
         slab_thickness=m.slab_thickness,
         slab_n_cells=m.slab_n_cells,
@@ -170,6 +175,8 @@ def _sensor_model(sen, albedo_model: str = "constant"):
         return sc.LongwaveUpSensor(**common)
     if sen.kind == "reflected_shortwave":
         return sc.ReflectedShortwaveSensor(**common, albedo_model=albedo_model)
+    if sen.kind in sc.FLUX_KINDS:
+        return sc.SurfaceFluxSensor(**common, flux=sen.kind)
     kw: dict[str, Any] = {} if sen.band is None else {"band": tuple(sen.band)}
     return sc.BandRadianceSensor(**common, **kw)
 

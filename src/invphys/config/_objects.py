@@ -113,6 +113,7 @@ class ModelOptions:
     process_noise: bool = False  # the grey-box state-space fit (docs/physics.md §10.4)
     initial_state_sd: float = 0.0  # sd of the conduction state before the first step [K]
     state_filter: str = "ekf"  # "ekf" or "ukf"
+    measurement_height: float = 2.0  # wind and air temperature height [m] (monin_obukhov)
 
     @property
     def time_step_seconds(self) -> float:
@@ -146,15 +147,19 @@ class Calibration:
     offset: float
     assumed_emissivity: float | None
     reflected_temperature: float | None
+    #: The instrument's stated accuracy (1 sd of its offset), SI; ``None``: not given.
+    offset_sd: float | None = None
+    #: Whether the offset is a free parameter ``<sensor>.offset`` (prior N(0, offset_sd)).
+    offset_fit: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
 class Sensor:
     """One sensor: what it measured, from which log column, which surface it sees, its noise
     model and calibration. ``params`` holds any noise or calibration parameter the run file
-    made a fitted or explicitly specified :class:`~invphys.fit.Param`, named as
-    :class:`invphys.fit.Problem` names them (``sigma_<sensor>``, ``rho_<sensor>``,
-    ``gain_<sensor>``, ``offset_<sensor>``)."""
+    made a fitted or explicitly specified :class:`~invphys.fit.Param`: the noise ones named
+    as :class:`invphys.fit.Problem` names them (``sigma_<sensor>``, ``rho_<sensor>``), a
+    fitted calibration offset as the scene reads it (``<sensor>.offset``)."""
 
     name: str
     kind: str

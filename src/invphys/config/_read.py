@@ -31,6 +31,7 @@ from ..internal._stations import (
 from ..internal._units import QUANTITIES, SI_UNITS, get_unit
 from ..models import materials as _materials_mod
 from ..models.conduction import TOP_LAYER_THICKNESS
+from ..models.convection import KB_INVERSE, ROUGHNESS_LENGTH
 from ._convert import (
     REQUIRED,
     _Ctx,
@@ -435,6 +436,7 @@ def _read_model(ctx: _Ctx, root: _Table, site_tz, logs: Mapping[str, LogSpec]):
         process_noise=s.process_noise,
         initial_state_sd=s.initial_state_sd,
         state_filter=s.state_filter,
+        measurement_height=s.measurement_height,
     )
     settings = dataclasses.asdict(s)
     if s.wind_speed is None:
@@ -527,6 +529,8 @@ def material_presets() -> dict[str, dict[str, float]]:
         "heat_capacity",
         "thermal_inertia",
         "moisture_availability",
+        "roughness_length",
+        "kb_inverse",
     )
     out: dict[str, dict[str, float]] = {}
     for name in _materials_mod.MATERIALS:
@@ -667,6 +671,10 @@ def _parameter_defaults(s: SurfaceSpec, presets: Mapping, model: ModelOptions) -
         from ..models.thermal import INTERIOR_FILM_COEFFICIENT
 
         d["interior_film_coefficient"] = (INTERIOR_FILM_COEFFICIENT, "ISO 6946 R_si = 0.13 m2K/W")
+    if model.convection == "monin_obukhov":
+        for k, fallback in (("roughness_length", ROUGHNESS_LENGTH), ("kb_inverse", KB_INVERSE)):
+            known = k in pre
+            d[k] = (pre.get(k, fallback), mat if known else "default")
     if model.latent_heat:
         d["moisture_availability"] = (pre.get("moisture_availability", 0.2), "default")
     if model.surface_heat_capacity:
@@ -994,6 +1002,10 @@ def _read_log_sensor(ctx: _Ctx, st: _Table, kind: str, context: Mapping):
     )
     noise, nparams = _read_noise(st, s.name, unit)
     cal, cal_s = _read_calibration(ctx, st, kind, unit)
+    if cal.offset_fit and cal.offset_sd is not None:
+        nparams[f"{s.name}.offset"] = Param(
+            0.0, prior=Normal(0.0, cal.offset_sd), unit=SI_UNITS[qkind]
+        )
     st.done()
     sensor = Sensor(
         s.name,
@@ -1035,7 +1047,13 @@ def _read_noise(st: _Table, name: str, unit) -> tuple[NoiseSpec, dict[str, Param
 def _read_calibration(ctx: _Ctx, st: _Table, kind: str, unit) -> tuple[Calibration, dict]:
     ct = st.table("calibration")
     if ct is None:
-        none = dict(gain=1.0, offset=0.0, assumed_emissivity=None, reflected_temperature=None)
+        none = dict(
+            gain=1.0,
+            offset=0.0,
+            offset_sd=None,
+            assumed_emissivity=None,
+            reflected_temperature=None,
+        )
         return Calibration(1.0, 0.0, None, None), none
     c = convert(ct, CalibrationSpec, {"kind": kind})
     rtemp = None
@@ -1055,8 +1073,11 @@ def _read_calibration(ctx: _Ctx, st: _Table, kind: str, unit) -> tuple[Calibrati
                 expected="a temperature within [150, 400] K",
                 found=f"{rtemp:g} K",
             )
-    offset = float(unit.difference_to_si(c.offset))
-    return Calibration(c.gain, offset, c.assumed_emissivity, rtemp), dataclasses.asdict(c)
+    fit = c.offset == "fit"
+    offset = 0.0 if fit else float(unit.difference_to_si(float(c.offset)))
+    sd = None if c.offset_sd is None else float(unit.difference_to_si(c.offset_sd))
+    cal = Calibration(c.gain, offset, c.assumed_emissivity, rtemp, offset_sd=sd, offset_fit=fit)
+    return cal, dataclasses.asdict(c)
 
 
 def _read_video_sensor(ctx: _Ctx, st: _Table, context: Mapping):
