@@ -450,13 +450,17 @@ def least_squares_batch(
     >>> from invphys.fit import Param, least_squares_batch
     >>> t = np.linspace(0.0, 3.0, 15)
     >>> k_true = np.array([0.5, 1.0, 2.0])
-    >>> y = np.exp(-k_true[:, None] * t[None, :])
+    >>> noise = 1e-3 * np.random.default_rng(0).standard_normal((3, 15))
+    >>> y = np.exp(-k_true[:, None] * t[None, :]) + noise
     >>> def residuals(v, y, t):
     ...     return jnp.exp(-v["k"] * t) - y
     >>> out = least_squares_batch(residuals, {"k": Param(np.full(3, 0.8), lower=0.0)},
     ...                           (y, t), in_axes=(0, None))
-    >>> out.status.tolist(), np.round(out.values["k"], 6).tolist()
+    >>> out.status.tolist(), np.round(out.values["k"], 2).tolist()
     ([0, 0, 0], [0.5, 1.0, 2.0])
+
+    (Noise-free data would fit exactly: χ² = 0 leaves no scale for the covariance, and a
+    lane whose residuals round to exactly zero reports ``SINGULAR``.)
     """
     require_x64("least_squares_batch")
     where = "least_squares_batch"
