@@ -57,11 +57,13 @@ def test_failed_verdict_is_the_first_sentence_once(tmp_path):
     assert md.count("does not describe these data") == 1
     assert html.count("does not describe these data") == 1
     assert "correlation time 3.0 h" in summary and "Δ log L = 19" in summary
-    # advice: the conduction models this fit did not use, the offset, the planned likelihood
-    assert '"interior_node" or "semi_infinite"' in summary
+    # advice: the conduction models this fit did not use, the offset, the state-space likelihood
+    assert '"soil_column" or "interior_node" or "semi_infinite"' in summary
+    assert '"slab" or' not in summary  # this fit's own
     assert "[sensors.calibration] offset" in summary
     assert "reflected-shortwave" in summary
-    assert "state-space likelihood for slow model error (planned" in summary
+    assert "state-space likelihood for slow model error (`[model] process_noise = true`" in summary
+    assert "planned" not in summary
     # the tests table of the diagnostics
     assert md.count("| FAILED |") == 2
 

@@ -102,7 +102,8 @@ def _advice(failed: Sequence[Any], kinds: Mapping[str, str], conduction: str) ->
     if any(t.test == "offset" for t in failed):
         out.append(
             "check the sensor's calibration, or set its `[sensors.calibration] offset` "
-            "(the offset variant's value is above)"
+            "(the offset variant's value is above), or fit it with a prior from the "
+            'instrument\'s stated accuracy (`calibration = { offset = "fit", offset_sd = … }`)'
         )
     if any(t.test != "offset" for t in failed):
         if "reflected_shortwave" not in kinds.values():
@@ -110,13 +111,18 @@ def _advice(failed: Sequence[Any], kinds: Mapping[str, str], conduction: str) ->
                 'fusion with a reflected-shortwave sensor (`kind = "reflected_shortwave"`, '
                 "a downward-looking pyranometer): it measures the albedo directly"
             )
-        others = [c for c in ("slab", "interior_node", "semi_infinite") if c != conduction]
+        others = [
+            c for c in ("soil_column", "slab", "interior_node", "semi_infinite") if c != conduction
+        ]
         out.append(
             "a richer conduction model (`[model] conduction = "
             + " or ".join(f'"{c}"' for c in others)
             + f"`; this fit used {conduction!r})"
         )
-        out.append("a state-space likelihood for slow model error (planned, not in this version)")
+        out.append(
+            "a state-space likelihood for slow model error (`[model] process_noise = true`: "
+            "process noise on the model's states, the Kalman-filter likelihood)"
+        )
     return out
 
 
