@@ -9,6 +9,7 @@ of the simulation's residuals, computed here with scipy.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import jax
 import numpy as np
@@ -139,3 +140,37 @@ def test_run_file_r_value_without_state_names_surface_heat_capacity(tmp_path):
 def test_observation_white_default_rejected_for_ar1():
     with pytest.raises(ValueError, match="white"):
         StateSpaceProblem(lambda v: None, {}, [Observation("x", np.ones(5))], 60.0)
+
+
+def test_a_fitted_sensor_offset_is_a_parameter_of_the_state_space_fit(tmp_path):
+    """`calibration = { offset = "fit" }` with process noise: `<sensor>.offset` is a physical
+    parameter of the state-space problem, and the likelihood obeys the shift identity (an
+    offset c on the model equals the data shifted by -c with no offset)."""
+    text = _demo_path().read_text()
+    text = re.sub(r"^\[model\]\s*$", "[model]\nprocess_noise = true", text, count=1, flags=re.M)
+    text = re.sub(r"noise = \{[^}]*\}", 'noise = { model = "white", sigma = "fit" }', text)
+    text = text.replace(
+        'noise = { model = "white", sigma = "fit" }',
+        'noise = { model = "white", sigma = "fit" }\n'
+        'calibration = { offset = "fit", offset_sd = 3.0 }',
+        1,
+    )
+    (tmp_path / "run.toml").write_text(text)
+    prob = build_state_space_problem(load_run(tmp_path / "run.toml"))
+    name = next(k for k in prob.physical_params if k.endswith(".offset"))
+    assert name not in prob.noise_params
+    sensor = name.split(".")[0]
+    v = {k: p.value for k, p in prob.params.items()}
+    shifted = [
+        dataclasses.replace(o, values=np.where(o.mask, o.values - 3.0, np.nan), mask=None)
+        if o.name == sensor
+        else o
+        for o in prob.observations
+    ]
+    other = StateSpaceProblem(
+        prob.state_space, prob.physical_params, shifted, prob.time_step, gaps=prob.gaps
+    )
+    with_offset = float(prob.log_likelihood({**v, name: 3.0}))
+    data_shifted = float(other.log_likelihood({**v, name: 0.0}))
+    assert with_offset == pytest.approx(data_shifted, rel=1e-10)
+    assert with_offset != pytest.approx(float(prob.log_likelihood({**v, name: 0.0})), rel=1e-6)

@@ -60,11 +60,7 @@ def build_problem(run: Run) -> Problem:
     """
     a, b = run.longest_segment
     scene, params, observations, (zen, az, sw) = _scene_on(run, slice(a, b))
-    # a sensor's calibration parameters (``<sensor>.offset``) are fitted with the physics;
-    # its noise parameters (``sigma_<sensor>``, ``rho_<sensor>``) go to the noise model
-    sensor_params = {k: p for sen in run.sensors for k, p in sen.params.items()}
-    params.update({k: p for k, p in sensor_params.items() if "." in k})
-    noise_priors = {k: p for k, p in sensor_params.items() if "." not in k}
+    params, noise_priors = _with_sensor_params(run, params)
     if run.rgb_sensors:
         scene, params, observations = _add_rgb(
             run, scene, params, observations, (a, b), zen, az, sw
@@ -72,6 +68,15 @@ def build_problem(run: Run) -> Problem:
     return Problem(
         scene.predict, params, observations, noise_priors=noise_priors or None, scene=scene
     )
+
+
+def _with_sensor_params(run: Run, params: dict) -> tuple[dict, dict]:
+    """The surface parameters with each sensor's calibration parameters (``<sensor>.offset``:
+    fitted with the physics), and the sensors' noise parameters (``sigma_<sensor>``,
+    ``rho_<sensor>``: the noise model's)."""
+    sensor_params = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    params = {**params, **{k: p for k, p in sensor_params.items() if "." in k}}
+    return params, {k: p for k, p in sensor_params.items() if "." not in k}
 
 
 def _scene_on(run: Run, sel):
@@ -287,7 +292,7 @@ def build_state_space_problem(run: Run) -> StateSpaceProblem:
     starts = np.cumsum([b - a for a, b in run.segments])[:-1]
     gaps[starts] = (idx[starts] - idx[starts - 1] - 1) * run.model.time_step_seconds
     scene, params, observations, _ = _scene_on(run, idx)
-    noise_priors = {k: p for sen in run.sensors for k, p in sen.params.items()}
+    params, noise_priors = _with_sensor_params(run, params)
     return StateSpaceProblem(
         lambda values: sc.state_space(scene, values),
         params,
