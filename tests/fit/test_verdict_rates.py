@@ -319,6 +319,7 @@ if __name__ == "__main__":
     import json
     import sys
     import time
+    from collections import Counter
 
     if len(sys.argv) > 1:
         REPLICATES = int(sys.argv[1])
@@ -326,13 +327,7 @@ if __name__ == "__main__":
     fits = {case: fit_replicates(y) for case, y in _cases().items()}
     print(json.dumps(rates(fits, identifiable_by_design()), indent=1))
     for case, f in fits.items():
-        from collections import Counter
-
         print(case, Counter(t for fl in f["failed"] for t in fl))
         print(case, Counter(c for r in f["reasons"] for cs in r.values() for c in cs))
         print(case, "status", Counter(np.asarray(f["status"]).tolist()))
     print(f"{time.perf_counter() - t0:.0f} s")
-    np.savez(
-        "/tmp/verdict_rates.npz",
-        **{f"{c}_{k}": np.asarray(f[k]) for c, f in fits.items() for k in ("white", "rho", "gain")},
-    )
