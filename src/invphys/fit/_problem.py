@@ -379,8 +379,7 @@ def fit_problem(problem: Problem, *, rounds: int = 1, **kwargs) -> ProblemFit:
 
 def _noise_estimates(problem: Problem, values) -> tuple[dict, dict]:
     data, _ = _problem_data(problem)
-    dyn, static = eqx.partition(data, eqx.is_array)
-    raw = _raw_jit(dyn, static, {k: jnp.asarray(v) for k, v in values.items()})
+    raw = _raw_jit(data, {k: jnp.asarray(v) for k, v in values.items()})
     sigma, rho = {}, {}
     for o, e in zip(problem.observations, raw, strict=True):
         s, r = estimate_ar1(np.asarray(e)[: o.values.size], o.mask)
@@ -458,12 +457,9 @@ class StaticResiduals:
 
 
 @eqx.filter_jit
-def _raw_jit_inner(data: _ProblemData, values):
+def _raw_jit(data: _ProblemData, values):
+    """:meth:`_ProblemData.raw`, compiled once per structure (its arrays are traced)."""
     return data.raw(values)
-
-
-def _raw_jit(dyn, static, values):
-    return _raw_jit_inner(eqx.combine(dyn, static), values)
 
 
 def _problem_data(problem: Problem) -> tuple[_ProblemData, np.ndarray]:
