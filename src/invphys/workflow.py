@@ -25,6 +25,7 @@ import numpy as np
 
 from .fit import laplace_interval, posterior_predictive
 from .report import json_default, result_dict, result_parameters
+from .report._result import sensor_kinds
 from .report._determined import apply_determined
 
 __all__ = [
@@ -352,7 +353,7 @@ def fit_run(
         variants = {label: v["values"] for label, v in declared.items()}
         if run.variants.stacking:
             _add_stacking(result, run, pf, declared, {"use_priors": use_priors, **ls_kw}, progress)
-    apply_determined(result, problem.params, pf.result, post, variants)
+    apply_determined(result, problem.params, pf.result, post, variants, sensor_kinds(run))
     if _wants_fusion(run, fusion):
         _add_fusion(result, run, problem, pf, post, use_priors, ls_kw, progress)
     if post is not None and not post.converged:

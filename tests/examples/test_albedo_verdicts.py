@@ -108,3 +108,60 @@ def test_no_reprs_or_dict_dumps(fitted):
     for f, text in fitted[2].items():
         for pattern in REPRS:
             assert not re.search(pattern, text), (f, pattern, re.search(pattern, text))
+
+
+def test_one_verdict_in_one_place(fitted):
+    """The adequacy verdict is said once in each file (the report's first sentence when it
+    fails, never elsewhere; one ``verdict`` in result.json), and each parameter's
+    ``determined: false`` once among the statements."""
+    _, result, files, _ = fitted
+    failed = result["model_adequacy"]["verdict"] == "not adequate"
+    for f in ("report.md", "report.html"):
+        assert files[f].count("does not describe these data") == int(failed), f
+    assert len(re.findall(r'"verdict":', files["result.json"])) == 1
+    statements = result["identifiability"]["statements"]
+    for name, entry in result["parameters"].items():
+        said = sum(s.startswith(f"{name} is not determined") for s in statements)
+        assert said == int(entry.get("determined") is False), name
+        assert files["report.md"].count(f"{name} is not determined by these data") == said
+
+
+@pytest.fixture(scope="module")
+def plain_csv(tmp_path_factory):
+    """``examples/your-own-csv`` with its ``[variants]`` table removed: the offset variant
+    (one of the adequacy tests) is the only second structure the rules see."""
+    path = EXAMPLES / "your-own-csv" / "run.toml"
+    text = path.read_text(encoding="utf-8")
+    start, end = text.index("[variants]"), text.index("[mcmc]")
+    tmp = tmp_path_factory.mktemp("plain-csv")
+    for other in path.parent.glob("*.csv"):
+        (tmp / other.name).write_bytes(other.read_bytes())
+    (tmp / "run.toml").write_text(text[:start] + text[end:], encoding="utf-8")
+    run = load_run(tmp / "run.toml")
+    assert not run.variants.labels
+    return fit_run(run, tmp / "out", mcmc=False, progress=False).result
+
+
+def test_a_plain_run_file_applies_the_offset_rule(plain_csv):
+    """Without ``[variants]`` the misfit-offset rule is still evaluated: the adequacy tests
+    fail, the offset variant is fitted (with the radiometer's stated 0.5 K) and gives the
+    albedo its own best fit, and the albedo's interval misses the radiometers' value."""
+    adequacy = plain_csv["model_adequacy"]
+    assert adequacy["verdict"] == "not adequate"
+    assert adequacy["offset_variant"]["prior_sd"] == {"radiometer": 0.5}
+    assert "albedo" in adequacy["offset_variant"]["values"]
+    assert "model_variants" not in plain_csv or not plain_csv["model_variants"]
+    lo, hi = plain_csv["parameters"]["albedo"]["ci90"]
+    assert not lo <= _alamosa() <= hi
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 18's rule does not fire here: the offset variant moves the albedo from "
+    "0.324 to 0.357 (a full refit with the offset free: 0.353), less than its 90 % "
+    "interval's width 0.096, so a plain run file still calls an albedo determined whose "
+    "interval [0.276, 0.372] misses the radiometers' 0.184 (docs/validation.md)",
+)
+def test_a_plain_run_file_does_not_call_the_wrong_albedo_determined(plain_csv):
+    albedo = plain_csv["parameters"]["albedo"]
+    assert albedo["determined"] is False and albedo["reasons"], albedo

@@ -1,8 +1,9 @@
 """The verdicts' error rates over synthetic replicates on the real SURFRAD Alamosa drivers
 (issue 18): the combined adequacy verdict's false-alarm rate when the model is right, the
 power of ``determined`` for the parameters the design makes identifiable, and the
-detection rate of two wrong models (a thick soil slab fitted with the interior node; a
-3 W m⁻² pyrgeometer offset).
+detection rate of two wrong models (a thick soil slab fitted with the interior node — in
+its periodic state, and, as a documented failure, started isothermal; a 3 W m⁻²
+pyrgeometer offset).
 
 Every replicate is the upwelling longwave ``LW↑ = εσT_s⁴ + (1 − ε)LW↓`` of a simulated
 surface (10-min steps over the day, the embedded drivers of
@@ -15,7 +16,8 @@ then those of :func:`invphys.fit._adequacy.adequacy_verdict` (Ljung–Box, runs,
 variant with the pyrgeometer's 3 W m⁻² accuracy, Holm, slow misfit) and of
 :func:`invphys.report._determined.reasons_for`, from the same residuals and Jacobians.
 
-``python tests/fit/test_verdict_rates.py`` prints the rates.
+``python tests/fit/test_verdict_rates.py`` prints the rates; ``… --slabs`` the detection
+rate for other physical slabs (:data:`OTHER_SLABS`).
 """
 
 from __future__ import annotations
@@ -69,8 +71,12 @@ PARAMS = {  # as the demo's run file declares them (bounds, starts, the emissivi
     "interior_temperature_initial": Param(265.0, 230.0, 300.0, unit="K"),
 }
 NAMES = tuple(PARAMS)
-#: A thick ground (dry soil: k 0.3 W m-1 K-1, rho 1600 kg m-3, c_p 800 J kg-1 K-1, five
-#: diurnal damping depths, adiabatic bottom), the wrong-structure truth.
+#: The wrong-structure truth: a thick ground of dry sandy soil (Oke 1987 Table 4.1, 40 %
+#: pore space: k 0.30 W m-1 K-1, rho 1600 kg m-3, c_p 800 J kg-1 K-1, the ``dry_soil``
+#: preset; thermal inertia 620 J m-2 K-1 s-1/2), on the model's default graded grid: at least
+#: five diurnal damping depths (sqrt(2 kappa / omega) = 8.0 cm), 19 cells from 3.1 mm at the
+#: surface growing by 1.2 to 0.48 m, adiabatic bottom (the diurnal wave is 0.7 % of its
+#: surface amplitude there).
 SLAB = {
     "albedo": 0.25,
     "emissivity": 0.95,
@@ -78,6 +84,34 @@ SLAB = {
     "density": 1600.0,
     "specific_heat": 800.0,
     "interior_temperature_initial": 266.0,
+}
+#: Its initial state: the periodic state of the day's drivers repeated (``spin_up =
+#: "cyclic"``), the profile a ground has after days of like weather; the ``"isothermal"``
+#: case starts the whole 0.40 m column at 266 K instead (a state no ground is in at the
+#: start of a day).
+SLAB_STARTS = {"slab": "cyclic", "slab_isothermal": "none"}
+#: Other slabs a user meets (script mode only): saturated sandy soil (Oke 1987 Table 4.1,
+#: the ``wet_soil`` preset; 19 cells to 0.85 m), in its periodic state and isothermal; a
+#: 0.20 m concrete roof slab (the ``concrete`` preset: k 0.8, rho 2300, c_p 880) over a room
+#: at 293 K through the interior film (0.13 m2 K W-1), periodic.
+OTHER_SLABS = {
+    "wet_soil": (
+        {"spin_up": "cyclic"},
+        {"thermal_conductivity": 2.2, "density": 2000.0, "specific_heat": 1480.0},
+    ),
+    "wet_soil_isothermal": (
+        {},
+        {"thermal_conductivity": 2.2, "density": 2000.0, "specific_heat": 1480.0},
+    ),
+    "concrete_roof": (
+        {"spin_up": "cyclic", "slab_bottom": "film", "slab_thickness": 0.2},
+        {
+            "thermal_conductivity": 0.8,
+            "density": 2300.0,
+            "specific_heat": 880.0,
+            "bottom_temperature": 293.0,
+        },
+    ),
 }
 
 _TIMES, _DRV = surfrad_drivers(DT, N)
@@ -244,17 +278,21 @@ def identifiable_by_design():
     return out
 
 
+def slab_longwave_up(model_kw, material=None):
+    """The noise-free LW↑ of :data:`SLAB` (``material`` replacing its k, ρ, c_p). [W m-2]"""
+    model = ThermalModel(conduction="slab", newton_iterations=4, **model_kw)
+    return np.asarray(longwave_up(model, {**SLAB, **(material or {}), "convection_scale": 1.0}))
+
+
 def _cases():
     rng = np.random.default_rng(20261222)
     clean = np.asarray(longwave_up(NODE, _v(np.array([TRUTH[k] for k in NAMES]))))
-    slab_model = ThermalModel(conduction="slab", newton_iterations=4)
-    slab = np.asarray(longwave_up(slab_model, {**SLAB, "convection_scale": 1.0}))
     noise = ar1_noise(rng, (3 * REPLICATES, N))
-    return {
-        "correct": clean[None] + noise[:REPLICATES],
-        "slab": slab[None] + noise[REPLICATES : 2 * REPLICATES],
-        "offset": clean[None] + 3.0 + noise[2 * REPLICATES :],
-    }
+    out = {"correct": clean[None] + noise[:REPLICATES]}
+    for case, start in SLAB_STARTS.items():  # both slabs see the same noise (paired)
+        out[case] = slab_longwave_up({"spin_up": start})[None] + noise[REPLICATES : 2 * REPLICATES]
+    out["offset"] = clean[None] + 3.0 + noise[2 * REPLICATES :]
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -297,14 +335,16 @@ def test_identifiable_parameters_are_determined(fitted):
 @pytest.mark.parametrize(
     "case",
     [
+        "slab",
         pytest.param(
-            "slab",
+            "slab_isothermal",
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="issue 18's target not met: 72.5 % of the 200 slab replicates are "
-                "detected (slow misfit 65.5 %, Ljung-Box 19.5 %); the interior node's misfit "
-                "to the slab looks like AR(1) noise with a 47-84 min correlation time, which "
-                "only the 1-h slow-misfit limit separates from sensor noise (docs/validation.md)",
+                reason="not met for a slab started isothermal: 72.5 % of the 200 replicates "
+                "are detected (slow misfit 65.5 %, Ljung-Box 19.5 %); the interior node's "
+                "misfit to it looks like AR(1) noise with a 53-77 min correlation time "
+                "(5-95 %), which only the 1-h slow-misfit limit separates from sensor noise "
+                "(docs/validation.md)",
             ),
         ),
         "offset",
@@ -321,10 +361,16 @@ if __name__ == "__main__":
     import time
     from collections import Counter
 
-    if len(sys.argv) > 1:
-        REPLICATES = int(sys.argv[1])
+    args = [a for a in sys.argv[1:] if a != "--slabs"]
+    if args:
+        REPLICATES = int(args[0])
     t0 = time.perf_counter()
-    fits = {case: fit_replicates(y) for case, y in _cases().items()}
+    cases = _cases()
+    if "--slabs" in sys.argv:
+        noise = cases["slab"] - slab_longwave_up({"spin_up": "cyclic"})[None]
+        for case, (kw, mat) in OTHER_SLABS.items():
+            cases[case] = slab_longwave_up(kw, mat)[None] + noise
+    fits = {case: fit_replicates(y) for case, y in cases.items()}
     print(json.dumps(rates(fits, identifiable_by_design()), indent=1))
     for case, f in fits.items():
         print(case, Counter(t for fl in f["failed"] for t in fl))

@@ -221,3 +221,60 @@ def test_the_model_averaged_interval_beside_this_fit(fitted):
     md = format_report(r).to_markdown()
     row = next(line for line in md.splitlines() if line.startswith("| a |"))
     assert "model-averaged (stacking) 2.25 [1.5, 3.5]" in row
+
+
+def _albedo_at_its_bound():
+    """y = albedo·x with the data wanting 0.5 and albedo bounded at 0.3; r_value scaled by
+    1e-9 into the residuals (a direction the data do not constrain)."""
+
+    def residuals(v, x, y):
+        return v["albedo"] * x + 1e-9 * v["r_value"] - y
+
+    params = {
+        "albedo": Param(0.2, lower=0.05, upper=0.3),
+        "r_value": Param(0.5, lower=0.01, upper=5.0),
+    }
+    fit = least_squares(residuals, params, (jnp.asarray(X), jnp.asarray(0.5 * X)))
+    r = _result()
+    r["parameters"] = {
+        n: {
+            "value": float(fit.values[n]),
+            "stderr": None,
+            "ci90": None,
+            "unit": "",
+            "fixed": False,
+            "at_bound": bool(fit.at_bound[n]),
+            "stderr_reason": fit.stderr_reason[n],
+            "initial": float(params[n].value),
+            "determined": True,
+        }
+        for n in params
+    }
+    return r, params, fit
+
+
+@pytest.mark.parametrize(
+    ("kinds", "pyranometer", "plate"),
+    [
+        (None, True, True),  # the run's sensors unknown: every measurement
+        ({"longwave_up"}, True, True),
+        ({"longwave_up", "reflected_shortwave"}, False, True),
+        ({"longwave_up", "reflected_shortwave", "ground_heat_flux"}, False, False),
+    ],
+)
+def test_the_hints_name_only_what_the_run_lacks(kinds, pyranometer, plate):
+    import copy
+
+    r, params, fit = _albedo_at_its_bound()
+    r = copy.deepcopy(r)
+    assert fit.at_bound["albedo"]
+    apply_determined(r, params, fit, sensor_kinds=kinds)
+    p = r["parameters"]
+    assert p["albedo"]["determined"] is False and p["r_value"]["determined"] is False
+    said = " ".join(r["identifiability"]["statements"])
+    assert ("downward-looking pyranometer" in said) is pyranometer
+    assert ("heat-flux plate" in said) is plate
+    # a measurement no sensor kind stands for is always named
+    assert "a subsurface thermometer constrains the conduction" in said
+    md = format_report(r).to_markdown()
+    assert ("downward-looking pyranometer" in md) is pyranometer

@@ -25,7 +25,7 @@ flags and the tables agree.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import numpy as np
@@ -186,6 +186,7 @@ def apply_determined(
     fit,
     post=None,
     variants: Mapping[str, Mapping[str, float]] | None = None,
+    sensor_kinds: Collection[str] | None = None,
 ) -> None:
     """Set ``determined``, ``reason`` and ``reasons`` of every parameter in ``result``, and
     rebuild the identifiability statements from them (in place).
@@ -203,6 +204,9 @@ def apply_determined(
         The posterior (:class:`~invphys.fit.SampleResult`), or ``None``.
     variants
         Model-structure variant label → ``{parameter: best fit}``.
+    sensor_kinds
+        The kinds of the run's sensors: the statements' measurement hints name only what
+        the run lacks (``None``: every hint).
     """
     adequacy = result.get("model_adequacy") or {}
     adequate = adequacy.get("verdict") != "not adequate"
@@ -231,13 +235,13 @@ def apply_determined(
         entry["reasons"] = [c for c, _ in found]
     undetermined = [n for n, e in result["parameters"].items() if e.get("determined") is False]
     result.setdefault("identifiability", {})["summary"] = fit.identifiability.summary(undetermined)
-    _statements(result, fit, post)
+    _statements(result, fit, post, sensor_kinds)
 
 
-def _statements(result: dict, fit, post) -> None:
+def _statements(result: dict, fit, post, sensor_kinds=None) -> None:
     """The identifiability statements: one per parameter not determined, and what the
     Laplace intervals mean when one sits at a bound."""
-    from ._result import MEASUREMENT_HINTS
+    from ._result import measurement_hint
 
     ident = result.setdefault("identifiability", {})
     params = result["parameters"]
@@ -246,7 +250,7 @@ def _statements(result: dict, fit, post) -> None:
         if e.get("determined") is not False:
             continue
         words = f"{name} is not determined by these data: {e['reason']}."
-        hint = MEASUREMENT_HINTS.get(name.split(".")[-1])
+        hint = measurement_hint(name, sensor_kinds)
         if hint:
             words += f" What would pin it down: {hint}."
         out.append(words)

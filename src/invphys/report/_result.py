@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
+from types import MappingProxyType
 from pathlib import Path
 from typing import Any
 
@@ -12,15 +13,18 @@ import numpy as np
 from ..fit._predictive import laplace_interval
 
 __all__ = [
+    "HINT_ALTERNATIVES",
     "MEASUREMENT_HINTS",
     "SCHEMA_VERSION",
     "covariance_dict",
     "identifiability_dict",
     "json_default",
     "mcmc_dict",
+    "measurement_hint",
     "result_dict",
     "result_parameters",
     "result_schema",
+    "sensor_kinds",
 ]
 
 
@@ -100,24 +104,97 @@ def _laplace_keys(p, fit, name: str) -> dict:
     return {"best_fit_stderr": se, "best_fit_ci90": list(ci) if ci else None}
 
 
-#: What measurement would pin a parameter down (for the report's plain-words section).
-MEASUREMENT_HINTS = {
-    "albedo": "a downward-looking pyranometer (reflected shortwave) measures it directly",
-    "emissivity": "a band-radiance camera beside the broadband pyrgeometer, or a lab "
-    "emissivity measurement, separates ε from T_s",
-    "r_value": "a heat-flux plate or a subsurface thermometer constrains the conduction",
-    "heat_capacity": "a heat-flux plate or a subsurface thermometer constrains the storage",
-    "thermal_inertia": "a soil heat-flux plate or temperatures at two depths",
-    "convection_scale": "a sensible-heat flux (eddy covariance) or wind and air temperature "
-    "at the surface's height",
-    "interior_temperature_initial": "a subsurface or interior thermometer at the start",
-    "moisture_availability": "a latent-heat flux or soil-moisture measurement",
-}
+#: What measurement would pin a parameter down (for the report's plain-words section): by
+#: parameter, the alternatives (the sensor kind that makes one, or ``None`` for a measurement
+#: no run-file sensor stands for) and the words after them. :func:`measurement_hint` keeps
+#: only the alternatives a run lacks.
+HINT_ALTERNATIVES: Mapping[str, tuple[tuple[tuple[str | None, str], ...], str]] = MappingProxyType(
+    {
+        "albedo": (
+            (("reflected_shortwave", "a downward-looking pyranometer (reflected shortwave)"),),
+            "measures it directly",
+        ),
+        "emissivity": (
+            (
+                ("band_radiance", "a band-radiance camera beside the broadband pyrgeometer"),
+                (None, "a lab emissivity measurement"),
+            ),
+            "separates ε from T_s",
+        ),
+        "r_value": (
+            (("ground_heat_flux", "a heat-flux plate"), (None, "a subsurface thermometer")),
+            "constrains the conduction",
+        ),
+        "heat_capacity": (
+            (("ground_heat_flux", "a heat-flux plate"), (None, "a subsurface thermometer")),
+            "constrains the storage",
+        ),
+        "thermal_inertia": (
+            (
+                ("ground_heat_flux", "a soil heat-flux plate"),
+                (None, "temperatures at two depths"),
+            ),
+            "",
+        ),
+        "convection_scale": (
+            (
+                ("sensible_heat_flux", "a sensible-heat flux (eddy covariance)"),
+                (None, "wind and air temperature at the surface's height"),
+            ),
+            "",
+        ),
+        "interior_temperature_initial": (
+            ((None, "a subsurface or interior thermometer at the start"),),
+            "",
+        ),
+        "moisture_availability": (
+            (("latent_heat_flux", "a latent-heat flux"), (None, "soil-moisture measurement")),
+            "",
+        ),
+    }
+)
 
 
-def identifiability_dict(fit, posterior=None) -> dict:
+def measurement_hint(name: str, sensor_kinds: Collection[str] | None = None) -> str | None:
+    """What would pin parameter ``name`` down, naming only what a run with sensors of
+    ``sensor_kinds`` lacks (``None``: the run's sensors are not known, every alternative);
+    ``None`` when there is no hint or the run already has every measurement named.
+
+    Examples
+    --------
+    >>> measurement_hint("albedo")
+    'a downward-looking pyranometer (reflected shortwave) measures it directly'
+    >>> measurement_hint("albedo", {"longwave_up", "reflected_shortwave"}) is None
+    True
+    >>> measurement_hint("r_value", {"ground_heat_flux"})
+    'a subsurface thermometer constrains the conduction'
+    """
+    entry = HINT_ALTERNATIVES.get(name.split(".")[-1])
+    if entry is None:
+        return None
+    alternatives, tail = entry
+    have = set(sensor_kinds) if sensor_kinds is not None else set()
+    kept = [words for kind, words in alternatives if kind is None or kind not in have]
+    return " or ".join(kept) + (f" {tail}" if tail else "") if kept else None
+
+
+#: Every hint with all its alternatives, by parameter (:func:`measurement_hint` without the
+#: run's sensors).
+MEASUREMENT_HINTS: Mapping[str, str] = MappingProxyType(
+    {k: h for k in HINT_ALTERNATIVES if (h := measurement_hint(k)) is not None}
+)
+
+
+def sensor_kinds(run) -> frozenset[str]:
+    """The kinds of a run's sensors (``"rgb"`` for its RGB cameras)."""
+    kinds = {s.kind for s in getattr(run, "sensors", ())}
+    return frozenset(kinds | ({"rgb"} if getattr(run, "rgb_sensors", ()) else set()))
+
+
+def identifiability_dict(fit, posterior=None, sensor_kinds: Collection[str] | None = None) -> dict:
     """The ``identifiability`` block of ``result.json``: the summary and one sentence per
-    finding (weak directions, strong correlations, bounds, what would pin a parameter down)."""
+    finding (weak directions, strong correlations, bounds, what would pin a parameter down:
+    only measurements a run with sensors of ``sensor_kinds`` lacks)."""
     ident = fit.identifiability
     statements = []
     for wd in ident.weak_directions:
@@ -135,11 +212,10 @@ def identifiability_dict(fit, posterior=None) -> dict:
         if v and se and math.isfinite(se) and abs(se / v) > 0.25:
             weak.add(name)
     for name in sorted(weak):
-        base = name.split(".")[-1]
-        if base in MEASUREMENT_HINTS:
+        hint = measurement_hint(name, sensor_kinds)
+        if hint:
             statements.append(
-                f"{name} is poorly determined by these data; what would pin it down: "
-                f"{MEASUREMENT_HINTS[base]}."
+                f"{name} is poorly determined by these data; what would pin it down: {hint}."
             )
     return {
         "summary": ident.summary(),
@@ -298,7 +374,7 @@ def result_dict(run, problem, pf, post, rmse, figures, energy_warnings, title=No
             "noise_estimates": {"sigma": pf.sigma, "rho": pf.rho},
         },
         "mcmc": mcmc_dict(post) if post is not None else None,
-        "identifiability": identifiability_dict(fit, post),
+        "identifiability": identifiability_dict(fit, post, sensor_kinds(run)),
         "warnings": list(run.warnings)
         + ([] if fit.converged else ["the best fit did not converge"])
         + (list(post.warnings) if post is not None else [])
