@@ -25,8 +25,8 @@ import numpy as np
 
 from .fit import laplace_interval, posterior_predictive
 from .report import json_default, result_dict, result_parameters
-from .report._result import sensor_kinds
 from .report._determined import apply_determined
+from .report._result import sensor_kinds
 
 __all__ = [
     "FitOutcome",
