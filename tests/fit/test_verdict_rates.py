@@ -87,7 +87,7 @@ SLAB = {
 }
 #: Its initial state: the periodic state of the day's drivers repeated (``spin_up =
 #: "cyclic"``), the profile a ground has after days of like weather; the ``"isothermal"``
-#: case starts the whole 0.40 m column at 266 K instead (a state no ground is in at the
+#: case starts the whole 0.48 m column at 266 K instead (a state no ground is in at the
 #: start of a day).
 SLAB_STARTS = {"slab": "cyclic", "slab_isothermal": "none"}
 #: Other slabs a user meets (script mode only): saturated sandy soil (Oke 1987 Table 4.1,
