@@ -833,7 +833,8 @@ def _add_stacking(result, run, pf, declared: Mapping, fit_kw: Mapping, progress:
         problems[label] = _variant_problem(run, v["field"], v["choice"])
     _stage(progress, f"stacking: {len(problems)} structures, blocked cross-validation...")
     t0 = perf_counter()
-    st = stack(problems, dt, tau, fit_kw)
+    starts = {"this fit": pf.result.values, **{k: v["values"] for k, v in declared.items()}}
+    st = stack(problems, dt, tau, fit_kw, starts=starts)
     if st is None:
         result["warnings"].append(
             "stacking: the series is too short for two held-out blocks of 3 correlation "

@@ -169,21 +169,33 @@ def cv_blocks(
     return out
 
 
-def _masked(problem, keep: np.ndarray):
-    """``problem`` with every observation's mask and'ed with ``keep``."""
+def _inside(p, v) -> bool:
+    return (p.lower is None or v > p.lower) and (p.upper is None or v < p.upper)
+
+
+def _masked(problem, keep: np.ndarray, start: Mapping[str, float] | None = None):
+    """``problem`` with every observation's mask and'ed with ``keep``, its free parameters
+    starting from ``start`` where given and strictly inside their bounds."""
     from ._problem import Problem
 
+    params = dict(problem.physical_params)
+    for k, v in (start or {}).items():
+        p = params.get(k)
+        if p is not None and not p.fixed and math.isfinite(float(v)) and _inside(p, float(v)):
+            params[k] = dataclasses.replace(p, value=float(v))
     obs = [dataclasses.replace(o, mask=np.asarray(o.mask) & keep) for o in problem.observations]
     return Problem(
         problem.predict,
-        problem.physical_params,
+        params,
         obs,
         noise_priors=problem._noise_priors or None,
         scene=problem.scene,
     )
 
 
-def blocked_log_densities(problems, blocks, fit_kw: Mapping | None = None) -> np.ndarray:
+def blocked_log_densities(
+    problems, blocks, fit_kw: Mapping | None = None, starts: Mapping | None = None
+) -> np.ndarray:
     """``(K, M)`` joint held-out log density of each block under each model, each model
     refitted by MAP (:func:`~invphys.fit.fit_problem`; one round for AR(1) errors, none for
     white) on the block's training data and scored by its exact Gaussian likelihood on the
@@ -197,6 +209,9 @@ def blocked_log_densities(problems, blocks, fit_kw: Mapping | None = None) -> np
         :func:`cv_blocks`.
     fit_kw
         Keyword arguments of :func:`~invphys.fit.fit_problem`.
+    starts
+        Label → the model's full-data best fit: each fold's fit starts there (the fold's
+        optimum is near it; fewer solver steps). Default: the problems' own starts.
     """
     import jax.numpy as jnp
 
@@ -204,10 +219,12 @@ def blocked_log_densities(problems, blocks, fit_kw: Mapping | None = None) -> np
 
     fit_kw = dict(fit_kw or {})
     out = np.empty((len(blocks), len(problems)))
-    for m, prob in enumerate(problems.values()):
+    starts = starts or {}
+    for m, (label, prob) in enumerate(problems.items()):
         white = all(o.noise == "white" for o in prob.observations)
         for k, (held, train) in enumerate(blocks):
-            pf = fit_problem(_masked(prob, train), rounds=0 if white else 1, **fit_kw)
+            fold = _masked(prob, train, starts.get(label))
+            pf = fit_problem(fold, rounds=0 if white else 1, **fit_kw)
             values = {n: jnp.asarray(v) for n, v in pf.values.items()}
             out[k, m] = float(_masked(prob, held).log_likelihood(values))
     return out
@@ -255,14 +272,23 @@ class Stacking:
     block_hours: tuple[float, ...]
 
 
-def stack(problems, dt: float, tau: float, fit_kw=None, *, n_draws: int = 1000, seed: int = 0):
+def stack(
+    problems,
+    dt: float,
+    tau: float,
+    fit_kw=None,
+    *,
+    n_draws: int = 1000,
+    seed: int = 0,
+    starts: Mapping | None = None,
+):
     """Blocked cross-validation stacking of ``problems`` (module docstring); ``None`` when
-    the series holds fewer than two blocks."""
+    the series holds fewer than two blocks. ``starts``: :func:`blocked_log_densities`."""
     n = next(iter(problems.values())).observations[0].values.size
     blocks = cv_blocks(n, dt, tau)
     if not blocks:
         return None
-    lpd = blocked_log_densities(problems, blocks, fit_kw)
+    lpd = blocked_log_densities(problems, blocks, fit_kw, starts)
     draws = bootstrap_weights(lpd, n_draws, seed)
     return Stacking(
         labels=tuple(problems),
