@@ -347,11 +347,12 @@ def fit_run(
     figures += _posterior_figures(post, out)
     result = result_dict(run, problem, pf, post, rmse, figures, energy_warnings, title)
     result["model_adequacy"] = _adequacy(run, pf, progress)
-    if variants is None and run.variants is not None and run.variants.labels:
-        declared = _fit_variants(run, use_priors, ls_kw, progress)
+    labels = _variant_labels(run, problem, result["model_adequacy"]) if variants is None else ()
+    if labels:
+        declared = _fit_variants(run, labels, use_priors, ls_kw, progress)
         result["model_variants"] = declared
         variants = {label: v["values"] for label, v in declared.items()}
-        if run.variants.stacking:
+        if run.variants is not None and run.variants.stacking and run.variants.labels:
             _add_stacking(result, run, pf, declared, {"use_priors": use_priors, **ls_kw}, progress)
     apply_determined(result, problem.params, pf.result, post, variants, sensor_kinds(run))
     if _wants_fusion(run, fusion):
@@ -793,13 +794,35 @@ def _variant_problem(run, field: str, choice: str):
     return prob
 
 
-def _fit_variants(run, use_priors: bool, ls_kw: Mapping[str, Any], progress: bool) -> dict:
-    """Each ``[variants]`` structure fitted by least squares as the run is: label →
+def _variant_labels(run, problem, adequacy: Mapping[str, Any]) -> tuple:
+    """The ``(label, field, choice)`` structures to refit: the ``[variants]`` table's, or,
+    when it declares none and the model fails the adequacy tests, the automatic two (the
+    other noise model and the other convection; ``[variants] automatic``)."""
+    from .report._adequacy import NOT_ADEQUATE
+
+    spec = run.variants
+    if spec is not None and spec.labels:
+        return spec.labels
+    if (spec is not None and not spec.automatic) or adequacy.get("verdict") != NOT_ADEQUATE:
+        return ()
+    ar1 = any(o.noise != "white" for o in problem.observations)
+    noise = "white" if ar1 else "ar1"
+    convection = "flat_plate" if run.model.convection == "simple" else "simple"
+    return (
+        (f'noise = "{noise}" (automatic)', "noise", noise),
+        (f'convection = "{convection}" (automatic)', "convection", convection),
+    )
+
+
+def _fit_variants(
+    run, labels: tuple, use_priors: bool, ls_kw: Mapping[str, Any], progress: bool
+) -> dict:
+    """Each structure of ``labels`` fitted by least squares as the run is: label →
     ``{"field", "choice", "converged", "values"}`` (the physical parameters' best fits)."""
     from .fit._problem import fit_problem
 
     out = {}
-    for label, field, choice in run.variants.labels:
+    for label, field, choice in labels:
         _stage(progress, f"variants: fitting {label}...")
         t0 = perf_counter()
         prob = _variant_problem(run, field, choice)

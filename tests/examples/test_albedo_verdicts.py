@@ -129,7 +129,8 @@ def test_one_verdict_in_one_place(fitted):
 @pytest.fixture(scope="module")
 def plain_csv(tmp_path_factory):
     """``examples/your-own-csv`` with its ``[variants]`` table removed: the offset variant
-    (one of the adequacy tests) is the only second structure the rules see."""
+    (one of the adequacy tests) and the automatic variants are the structures the rules
+    see."""
     path = EXAMPLES / "your-own-csv" / "run.toml"
     text = path.read_text(encoding="utf-8")
     start, end = text.index("[variants]"), text.index("[mcmc]")
@@ -150,18 +151,22 @@ def test_a_plain_run_file_applies_the_offset_rule(plain_csv):
     assert adequacy["verdict"] == "not adequate"
     assert adequacy["offset_variant"]["prior_sd"] == {"radiometer": 0.5}
     assert "albedo" in adequacy["offset_variant"]["values"]
-    assert "model_variants" not in plain_csv or not plain_csv["model_variants"]
     lo, hi = plain_csv["parameters"]["albedo"]["ci90"]
     assert not lo <= _alamosa() <= hi
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 18's rule does not fire here: the offset variant moves the albedo from "
-    "0.324 to 0.357 (a full refit with the offset free: 0.353), less than its 90 % "
-    "interval's width 0.096, so a plain run file still calls an albedo determined whose "
-    "interval [0.276, 0.372] misses the radiometers' 0.184 (docs/validation.md)",
-)
+def test_a_plain_run_file_fits_the_automatic_variants(plain_csv):
+    """The model fails the adequacy tests and the file declares no variant, so the two
+    automatic structures are fitted: the other noise model (this run is AR(1): white) and
+    the other convection (this run is flat plate: simple)."""
+    variants = plain_csv["model_variants"]
+    assert {(v["field"], v["choice"]) for v in variants.values()} == {
+        ("noise", "white"),
+        ("convection", "simple"),
+    }
+    assert all("(automatic)" in label for label in variants)
+
+
 def test_a_plain_run_file_does_not_call_the_wrong_albedo_determined(plain_csv):
     albedo = plain_csv["parameters"]["albedo"]
     assert albedo["determined"] is False and albedo["reasons"], albedo

@@ -1611,6 +1611,14 @@ class VariantsSpec:
         "interval as `parameters.<name>.averaged`; costs (structures × blocks) more best fits",
         False,
     )
+    automatic: bool = key(
+        "bool",
+        "when this table declares no variant and the model fails the adequacy tests, fit two "
+        "structures anyway for the `structural` verdict: the other noise model (`white` for "
+        "a run with AR(1) sensors, else `ar1`) and the other convection (`simple`, or "
+        "`flat_plate` for a run on `simple`); `false` turns this off",
+        True,
+    )
 
     @property
     def labels(self) -> tuple[tuple[str, str, str], ...]:
