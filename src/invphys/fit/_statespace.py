@@ -8,13 +8,15 @@ extended (or unscented) Kalman filter's prediction-error decomposition
 (:func:`~invphys.fit._kalman.kalman_filter`).
 
 :func:`fit_state_space` minimises the **full** negative log-posterior,
-Σ_k ½(log|2πS_k| + v_kᵀS_k⁻¹v_k) − log prior, by BFGS (optimistix) in the unconstrained
-space (least squares on the standardised innovations alone would leave out the
-log-determinant, and the process noise would grow without bound). Its Laplace covariance
-is the inverse Hessian over **every** free parameter jointly (the physical ones, the
-process-noise intensities and the measurement σ's); 90 % intervals map z ± 1.645 sd_z
-through each parameter's monotone transform (so a positive parameter keeps a positive
-interval).
+Σ_k ½(log|2πS_k| + v_kᵀS_k⁻¹v_k) − log prior − log|dx/dz|, by BFGS (optimistix) in the
+unconstrained space (least squares on the standardised innovations alone would leave out
+the log-determinant, and the process noise would grow without bound). The objective is
+the posterior density of the unconstrained vector z (the prior of x(z) times the
+transform's Jacobian), because the Laplace approximation is Gaussian in z: its
+covariance is the inverse Hessian over **every** free parameter jointly (the physical
+ones, the process-noise intensities and the measurement σ's), and 90 % intervals map
+z ± 1.645 sd_z through each parameter's monotone transform (so a positive parameter keeps
+a positive interval). The reported values are x(z) at z's mode.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ __all__ = [
     "fit_state_space",
     "hessian",
     "innovation_diagnostics",
+    "smoothed_interior",
     "state_space_series",
 ]
 
@@ -182,7 +185,8 @@ class StateSpaceFit:
     Attributes
     ----------
     values
-        Best-fit (MAP) value of every parameter by name. [unit]
+        x(ẑ) of every parameter by name, ẑ the mode of the unconstrained posterior
+        (module doc). [unit]
     stderr
         Laplace standard deviation (delta method through the transform); NaN for fixed
         parameters or where the Hessian is not positive definite. [unit]
@@ -231,10 +235,21 @@ class StateSpaceFit:
 
 
 def _negative_log_posterior(problem: StateSpaceProblem, space: ParamSpace):
+    """−log p(z | y) up to a constant: the posterior density **of the unconstrained z**.
+
+    The log prior of x(z) plus the transform's log-Jacobian (:meth:`ParamSpace.log_jacobian`):
+    the Laplace approximation is Gaussian in z and its interval is mapped back through x(z),
+    so its mode and Hessian must be those of z's density. Without the Jacobian the mode is
+    that of the density in x, where a log-normal prior (the process-noise intensities', the
+    σ's) has its mode at e^{μ − s²} (e⁻⁴ × the median for s = 2): it pulls the intensity
+    down, and every interval that depends on it gets too narrow (docs/validation.md,
+    "State-space synthetic checks").
+    """
+
     def nlp(z, args=None):
         del args
         values = space.to_values(z)
-        out = -(problem.log_likelihood(values) + space.log_prior(values))
+        out = -(problem.log_likelihood(values) + space.log_prior(values) + space.log_jacobian(z))
         return jnp.where(jnp.isfinite(out), out, 1e30)
 
     return nlp
@@ -361,6 +376,44 @@ def _laplace(problem, space: ParamSpace, z, hess, sol) -> StateSpaceFit:
         unconstrained=z,
         n_data=problem.n_data,
     )
+
+
+def smoothed_interior(
+    problem: StateSpaceProblem, space: ParamSpace, z: jax.Array, cov_z: jax.Array | None = None
+) -> tuple[jax.Array, jax.Array]:
+    r"""The smoothed interior temperature and its sd, with the parameters' uncertainty.
+
+    Parameters
+    ----------
+    problem, space
+        The problem and its :class:`~invphys.fit.ParamSpace` (``ParamSpace(problem.params)``).
+    z
+        The fit's unconstrained optimum (:attr:`StateSpaceFit.unconstrained`).
+    cov_z
+        Its Laplace covariance in z (the inverse Hessian); ``None``: the plug-in sd only.
+
+    Returns
+    -------
+    ``(m, sd)``, per step: m_k|n at the optimum and
+    sd = √(P_k|n + J_k Σ_z J_kᵀ), J_k = ∂m_k|n/∂z by forward mode: the law of total
+    variance, E[Var(T_k | y, θ)] + Var(E[T_k | y, θ]), to first order in θ. The plug-in
+    P_k|n alone is conditional on the fitted parameters; it leaves out above all the
+    initial interior temperature's uncertainty (known exactly in the filter once fitted),
+    and its band covers the true interior far less often than it says
+    (docs/validation.md). JAX-traceable (vmap it over replicates). [K]
+    """
+
+    def mean_and_var(zz):
+        values = space.to_values(zz)
+        i = problem.interior_index(values)
+        sm = rts_smoother(problem.filter(values))
+        return sm.mean[:, i], sm.cov[:, i, i]
+
+    m, var = mean_and_var(z)
+    if cov_z is not None:
+        jac = jax.jacfwd(lambda zz: mean_and_var(zz)[0])(z)
+        var = var + jnp.einsum("ki,ij,kj->k", jac, cov_z, jac)
+    return m, jnp.sqrt(jnp.maximum(var, 0.0))
 
 
 def innovation_diagnostics(standardised: np.ndarray, max_lag: int = 10) -> dict[str, float | int]:
