@@ -188,7 +188,8 @@ def determined(fits, params, name: str) -> np.ndarray:
 
 
 #: The misspecified check's truth: a 5-cell dry-soil slab, 0.5 m over an adiabatic bottom
-#: (k 0.3 W m⁻¹ K⁻¹, ρ 1600 kg m⁻³, c 800 J kg⁻¹ K⁻¹: dry sandy soil, diffusivity
+#: (k 0.3 W m⁻¹ K⁻¹, ρ 1600 kg m⁻³, c 800 J kg⁻¹ K⁻¹: the ``dry_soil`` material, Oke
+#: 1987's dry sandy soil; diffusivity
 #: 2.3·10⁻⁷ m² s⁻¹, a diurnal skin depth of 8 cm, so 0.5 m is ~6 skin depths).
 SLAB_TRUTH = {
     "albedo": 0.25,

@@ -13,8 +13,10 @@ truth at 85-95 % over 200 replicates (the Monte-Carlo sd of a coverage estimate 
 ≥ 90 % of them; q recovered at 5- and 10-min steps alike; the smoothed interior band
 (with the parameters' uncertainty) covers the true interior at 85-95 % of the steps.
 Measured (docs/validation.md, "State-space synthetic checks"): convergence, unbiasedness of
-albedo, R, T_int,0, σ and albedo's power are met; the coverage of albedo, R and T_int,0
-and the band's are not (strict xfail with the numbers).
+albedo, R, T_int,0, σ, albedo's power and q's recovery at both steps are met (q's 10-min
+coverage, 0.850, at the band's edge); the coverage of albedo, R and T_int,0 and the band's
+are not (strict xfail with the numbers). Two studies: ~4 min and ~8 min on the shared
+2-core machine at load 8-14 (each one vmapped call).
 """
 
 from __future__ import annotations
@@ -130,3 +132,28 @@ def test_smoothed_band_with_parameter_uncertainty_beats_the_plug_in(study10):
     total = np.mean(np.abs(r.m_int - r.interior) <= Z90 * r.sd_total)
     assert np.all(r.sd_total >= r.sd_plugin - 1e-12)
     assert total > plug + 0.05, (plug, total)
+
+
+@pytest.mark.slow
+def test_q_is_recovered_at_5_and_10_minute_steps(study10, study5):
+    """q at both step lengths: the median estimate within one sd of the estimates of the
+    truth, and the 90 % interval's coverage within 85-95 %."""
+    for fits in (study10, study5):
+        q = fits.iv["process_noise_interior:estimate"]
+        truth = TRUTH["process_noise_interior"]
+        assert abs(np.median(q) - truth) <= q.std(ddof=1), (np.median(q), q.std(ddof=1))
+        cover = _coverage(fits, "process_noise_interior")
+        assert 0.85 <= cover <= 0.95, cover
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="measured 100 replicates at 5-min steps: albedo 0.90, R 0.82, T_int,0 0.80, q 0.89, "
+    "sigma 0.94; the band 0.856 (0.73 plug-in); docs/validation.md",
+)
+def test_correct_model_intervals_cover_at_5_minute_steps(study5):
+    for name in (*FREE, "sigma_uw_ir"):
+        cover = _coverage(study5, name)
+        assert 0.85 <= cover <= 0.95, (name, cover)

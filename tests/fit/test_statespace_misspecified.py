@@ -88,7 +88,9 @@ def test_ar1_albedo_interval_misses_the_slab(ar1):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured (100 replicates) in docs/validation.md: see 'State-space synthetic checks'",
+    reason="measured 100 replicates: state-space coverage 0.00 (albedo 0.134 +- 0.011 against "
+    "0.25), albedo determined in 100 of the 100 misses (white innovations, nothing at a bound); "
+    "AR(1) coverage 0.00; docs/validation.md",
 )
 def test_state_space_albedo_covers_or_says_not_determined(state_space):
     inside, det = state_space
