@@ -46,7 +46,9 @@ TRUTH = {
 FREE = ("albedo", "r_value", "interior_temperature_initial", "process_noise_interior")
 
 
-def demo_scene(tmp: Path, time_step: str = "10min", edits: dict[str, str] | None = None):
+def demo_scene(
+    tmp: Path, time_step: str = "10min", edits: dict[str, str] | None = None
+) -> tuple[sc.Scene, int, float]:
     """The demo run file's scene (the embedded SURFRAD day), at ``time_step``, with
     ``edits`` (line → replacement) applied to its text."""
     text = Path(_demo_path()).read_text()
@@ -57,7 +59,9 @@ def demo_scene(tmp: Path, time_step: str = "10min", edits: dict[str, str] | None
     path = tmp / f"run_{time_step}.toml"
     path.write_text(text)
     prob = build_problem(load_run(path))
-    return prob.scene, prob.observations[0].values.shape[0], float(prob.scene.surfaces[0].time_step)
+    scene = prob.scene
+    assert scene is not None
+    return scene, prob.observations[0].values.shape[0], float(scene.surfaces[0].time_step)
 
 
 def fit_params(start: dict[str, float] | None = None) -> dict[str, Param]:
@@ -222,6 +226,7 @@ def slab_data(tmp: Path, n_rep: int, seed: int, sigma: float = 1.0) -> np.ndarra
     path = tmp / "slab.toml"
     path.write_text(text)
     prob = build_problem(load_run(path))
+    assert prob.scene is not None
     assert prob.scene.surfaces[0].model.conduction_component.n_cells == 5
     values = {k: jnp.asarray(p.value) for k, p in prob.physical_params.items()}
     values.update({k: jnp.asarray(x) for k, x in SLAB_TRUTH.items()})
