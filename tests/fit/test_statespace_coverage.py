@@ -65,7 +65,7 @@ def study10(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def study5(tmp_path_factory):
-    return _study(tmp_path_factory.mktemp("ss5"), "5min", N_REP_5MIN, 20260419)
+    return _study(tmp_path_factory.mktemp("ss5"), "5min", N_REP_5MIN, 20260417)
 
 
 def _coverage(fits, name):
