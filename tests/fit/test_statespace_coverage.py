@@ -15,8 +15,8 @@ truth at 85-95 % over 200 replicates (the Monte-Carlo sd of a coverage estimate 
 Measured (docs/validation.md, "State-space synthetic checks"): convergence, unbiasedness of
 albedo, R, T_int,0, σ, albedo's power and q's recovery at both steps are met (q's 10-min
 coverage, 0.850, at the band's edge); the coverage of albedo, R and T_int,0 and the band's
-are not (strict xfail with the numbers). Two studies: ~4 min and ~8 min on the shared
-2-core machine at load 8-14 (each one vmapped call).
+are not (strict xfail with the numbers). Two studies, each one vmapped call: 10 min
+225 s at load 8 (598 s at load 15-19), 5 min 334-480 s, on the shared 2-core machine.
 """
 
 from __future__ import annotations
