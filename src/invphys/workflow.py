@@ -330,7 +330,17 @@ def fit_run(
 
     check_output_folder(out, run)
     if run.model.process_noise:
-        return _fit_state_space_run(run, out, progress=progress, title=title, extra=extra)
+        return _fit_state_space_run(
+            run,
+            out,
+            mcmc=mcmc,
+            seed=seed,
+            restart=restart,
+            progress=progress,
+            title=title,
+            extra=extra,
+            variants=variants,
+        )
     chain = check_chain(run, out, mcmc=mcmc, seed=seed, restart=restart)
     problem = build_problem(run)
     check_enough_data(run, problem)
@@ -373,16 +383,24 @@ def _fit_state_space_run(
     run,
     out,
     *,
+    mcmc: bool | None,
+    seed: int | None,
+    restart: bool,
     progress: bool,
     title: str | None,
     extra: Mapping[str, Any] | Callable[[dict, Any], Mapping[str, Any]] | None,
+    variants: Mapping[str, Mapping[str, float]] | None,
 ) -> FitOutcome:
     """``fit_run`` with ``[model] process_noise = true``: the grey-box state-space fit.
 
     The best fit and the joint Laplace (:func:`invphys.fit.fit_state_space`), the filtered
     and smoothed interior temperature and the standardised innovations (``series.csv``, a
-    figure, ``result.json``'s ``innovations``), then the report. The posterior of this
-    mode is :func:`invphys.fit.sample` on the problem (not run here).
+    figure, ``result.json``'s ``innovations``), then — when the run samples — the emcee
+    posterior of the filter's log-likelihood plus the log prior (:func:`invphys.fit.sample`,
+    checkpointed to ``chain.h5`` like the ordinary path, ``posterior.nc`` written, the
+    posterior median and 5–95 % quantiles reported beside the Laplace ones), then the
+    report. The series are the filter's at the best fit (the MAP), not at the posterior
+    median.
     """
     import pandas as pd
 
@@ -391,10 +409,28 @@ def _fit_state_space_run(
     from .fit import fit_state_space, state_space_series
     from .report import _statespace as ss_report
 
+    do_mcmc = run.mcmc.enabled if mcmc is None else mcmc
+    if do_mcmc and run.mcmc.sampler == "nuts":
+        from .internal._errors import RunFileError
+
+        raise RunFileError(
+            "NUTS is not validated against emcee for the state-space likelihood",
+            key="[mcmc] sampler",
+            expected='"emcee" with [model] process_noise = true',
+            found='"nuts"',
+        )
+    chain = check_chain(run, out, mcmc=do_mcmc, seed=seed, restart=restart)
     problem = build_state_space_problem(run)
+    check_enough_data(run, problem)
     out = _result_folder(out)
     _stage(progress, "fitting the state-space model (Kalman-filter likelihood)")
+    t0 = perf_counter()
     fit = fit_state_space(problem, max_steps=run.fit.max_steps)
+    _stage(
+        progress,
+        f"state space: {'converged' if fit.converged else 'DID NOT CONVERGE'} in "
+        f"{perf_counter() - t0:.1f} s",
+    )
     series = state_space_series(problem, fit.values)
     diag = series.pop("innovation_diagnostics")
     idx = np.concatenate([np.arange(a, b) for a, b in run.segments])
@@ -402,7 +438,6 @@ def _fit_state_space_run(
     cols = dict(series)
     for j, o in enumerate(problem.observations):
         cols[f"{o.name}_observed"] = np.where(problem.mask[:, j], problem.y[:, j], np.nan)
-    (out / "figures").mkdir(exist_ok=True)
     ss_report.plot_interior_temperature(
         time,
         series["interior_filtered"],
@@ -418,15 +453,84 @@ def _fit_state_space_run(
             "(all data), 90 % bands",
         )
     ]
+    post = None
+    if do_mcmc:
+        assert chain is not None  # check_chain gives emcee's chain file when sampling
+        post = _state_space_posterior(run, problem, fit, chain, seed, progress, restart)
+        figures += _posterior_figures(post, out)
     warnings = [] if fit.converged else ["the best fit did not converge"]
     result = ss_report.state_space_result(
         problem, fit, diag, figures, warnings, title=title, version=__version__
     )
+    result["fit"]["n_free"] = len(fit.free)
+    result["fit"]["rmse"] = {
+        o.name: float(
+            np.sqrt(np.nanmean((cols[f"{o.name}_observed"] - cols[f"{o.name}_predicted"]) ** 2))
+        )
+        for o in problem.observations
+    }
+    result["fit"]["rmse_unit"] = {o.name: o.unit for o in problem.observations}
+    if post is not None:
+        ss_report.add_posterior(result, problem.params, fit, post, variants)
     more = extra(result, fit) if callable(extra) else extra
     if more:
         result.update(more)
     _write_series(out, pd.DataFrame(cols, index=pd.DatetimeIndex(time, name="time")))
-    return _write_result(out, result, fit, None)
+    if post is not None:
+        _write_posterior(out, run, problem, post, result, time=time)
+    else:
+        (out / "posterior.nc").unlink(missing_ok=True)  # an earlier run's, now stale
+    return _write_result(out, result, fit, post)
+
+
+def _inside_bounds(params, values: Mapping[str, float], free) -> dict[str, float]:
+    """``values`` with any free parameter within 2 % of a finite bound's range moved there
+    (the walkers' start: at a bound the unconstrained coordinate is far out in a tail)."""
+    out = dict(values)
+    for n in free:
+        p = params[n]
+        if p.lower is None or p.upper is None:
+            continue
+        lo, hi = float(p.lower), float(p.upper)
+        edge = 0.02 * (hi - lo)
+        out[n] = float(min(max(out[n], lo + edge), hi - edge))
+    return out
+
+
+def _state_space_posterior(run, problem, fit, chain: Path, seed, progress: bool, restart: bool):
+    """emcee on the state-space log-posterior, checkpointed to ``chain`` (bound to the run).
+
+    The walkers start in a ball of 0.1 × the joint Laplace covariance around the best fit
+    (a small relative ball for the parameters without a Laplace σ), with parameters at a
+    bound moved 2 % of their range inside.
+    """
+    from .fit._sample import sample
+    from .io._chain import ChainFile
+    from .report._progress import progress_bar
+
+    s = run.mcmc
+    if restart and chain.exists():
+        chain.unlink()
+    start = dataclasses.replace(fit, values=_inside_bounds(problem.params, fit.values, fit.free))
+    _stage(
+        progress,
+        f"state space: emcee, {s.ensembles} × {s.walkers} walkers × {s.steps} steps on the "
+        "filter's log-likelihood",
+    )
+    with progress_bar("invphys.fit.sample", disable=not progress) as bar:
+        return sample(
+            problem,
+            start,
+            walkers=s.walkers,
+            steps=s.steps,
+            ensembles=s.ensembles,
+            burn=s.burn,
+            thin=s.thin,
+            seed=s.seed if seed is None else seed,
+            backend=ChainFile(chain, chain_binding(run)),
+            progress=bar,
+            moves=s.moves,
+        )
 
 
 _TEMPORARY = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")  # io._atomic's mkstemp names
@@ -902,19 +1006,22 @@ def _plain(x):
     return x
 
 
-def _write_posterior(out: Path, run, problem, post, result: dict) -> None:
+def _write_posterior(out: Path, run, problem, post, result: dict, time=None) -> None:
     """``posterior.nc``: the posterior as ArviZ ``InferenceData`` (atomically; docs/outputs.md).
 
-    Its time axis is the fitted segment's steps in UTC; its attributes hold the run's
-    normalised settings, their SHA-256 and every input file's SHA-256.
+    Its time axis is the fitted segment's steps in UTC (or ``time``, the problem's steps);
+    its attributes hold the run's normalised settings, their SHA-256 and every input file's
+    SHA-256.
     """
     import pandas as pd
 
     from .fit import to_inference_data
     from .io._atomic import atomic_write_with
 
-    a, b = run.longest_segment
-    time = pd.DatetimeIndex(run.time[a:b])
+    if time is None:
+        a, b = run.longest_segment
+        time = run.time[a:b]
+    time = pd.DatetimeIndex(time)
     time = (time.tz_convert("UTC").tz_localize(None) if time.tz is not None else time).to_numpy()
     idata = to_inference_data(
         post,

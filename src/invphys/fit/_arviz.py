@@ -82,11 +82,15 @@ def _pointwise(problem, result, kept: np.ndarray, pointwise_draws: int, seed: in
     fixed = {k: jnp.asarray(v) for k, v in result.values.items() if k not in result.free}
     draws = {n: jnp.asarray(flat[:, i]) for i, n in enumerate(result.free)}
 
+    one_step = getattr(problem, "one_step_predictive", None)  # a state-space problem
+
     def one(d):
         v = {**fixed, **d}
-        return problem.pointwise_log_likelihood(v), problem.predict(v)
+        if one_step is not None:
+            return one_step(v)
+        return problem.pointwise_log_likelihood(v), problem.predict(v), {}
 
-    ll, pred = jax.jit(jax.vmap(one))(draws)
+    ll, pred, pred_sd = jax.jit(jax.vmap(one))(draws)
     rng = np.random.default_rng(seed)
     log_lik, ppc, obs = {}, {}, {}
     for o in problem.observations:
@@ -103,7 +107,11 @@ def _pointwise(problem, result, kept: np.ndarray, pointwise_draws: int, seed: in
             draws.get(f"sigma_{o.name}", jnp.full(n, fixed.get(f"sigma_{o.name}", 0.0)))
         )
         rho = np.asarray(draws.get(f"rho_{o.name}", jnp.zeros(n)))
-        ppc[o.name] = grouped((mu + ar1_noise(mu.shape, sig, rho, rng))[:, m])
+        if o.name in pred_sd:  # one-step predictive: mean h(m_k|k-1), sd sqrt(S_k,jj)
+            noise = np.asarray(pred_sd[o.name]) * rng.standard_normal(mu.shape)
+        else:
+            noise = ar1_noise(mu.shape, sig, rho, rng)
+        ppc[o.name] = grouped((mu + noise)[:, m])
         obs[o.name] = np.asarray(o.values)[m]
     return log_lik, ppc, obs, sel
 
@@ -164,7 +172,10 @@ def to_inference_data(
     ``(chain, draw, time_<sensor>)`` over the sensor's valid observations, each
     observation's log-density given the earlier ones (they sum to the model's
     log-likelihood; module docstring on why PSIS-LOO is not valid for them);
-    ``posterior_predictive`` (model + AR(1) or white noise, the sensor's unit) and
+    ``posterior_predictive`` (model + AR(1) or white noise, the sensor's unit; for a
+    :class:`~invphys.fit.StateSpaceProblem` the one-step predictive of the Kalman filter,
+    h(m_k|k−1) + √S_k,jj × N(0, 1), and the log-likelihood terms its prediction-error
+    decomposition, :meth:`~invphys.fit.StateSpaceProblem.one_step_predictive`) and
     ``observed_data`` on the same time axis.
 
     Examples

@@ -170,6 +170,47 @@ class StateSpaceProblem:
         f = self.filter(values)
         return f, rts_smoother(f)
 
+    def one_step_predictive(
+        self, values: Mapping[str, Any]
+    ) -> tuple[dict[str, jax.Array], dict[str, jax.Array], dict[str, jax.Array]]:
+        """Per sensor the one-step predictive terms of the filter's run at ``values``.
+
+        Returns
+        -------
+        ``(log_density, mean, sd)``, each ``{sensor: (n,)}``: the chain-rule terms of
+        log N(v_k; 0, S_k) — with the Cholesky factor L_k of S_k and w_k = L_k⁻¹v_k, sensor
+        j's term is −½(log 2π + 2 log L_k,jj + w_k,j²), sensor j given the earlier
+        sensors of its step and every earlier step (0 where missing), so that the terms of
+        all sensors and steps sum to :meth:`log_likelihood` —; the predicted reading
+        h(m_k|k−1); and its marginal predictive sd √S_k,jj. [log of 1/unit; unit; unit]
+        """
+        f = self.filter(values)
+        chol = jnp.linalg.cholesky(f.innovation_cov)
+        w = jax.scipy.linalg.solve_triangular(chol, f.innovation[..., None], lower=True)[..., 0]
+        diag = jnp.diagonal(chol, axis1=-2, axis2=-1)
+        terms = -0.5 * (jnp.log(2.0 * jnp.pi) + 2.0 * jnp.log(diag) + w * w)
+        terms = jnp.where(jnp.asarray(self.mask), terms, 0.0)
+        sd = jnp.sqrt(jnp.diagonal(f.innovation_cov, axis1=-2, axis2=-1))
+        names = [o.name for o in self.observations]
+        return (
+            {n: terms[:, j] for j, n in enumerate(names)},
+            {n: f.predicted_observation[:, j] for j, n in enumerate(names)},
+            {n: sd[:, j] for j, n in enumerate(names)},
+        )
+
+    def pointwise_log_likelihood(self, values: Mapping[str, Any]) -> dict[str, jax.Array]:
+        """Each sensor's log-density terms (:meth:`one_step_predictive`; ArviZ's
+        ``log_likelihood`` group). [log of 1/unit]"""
+        return self.one_step_predictive(values)[0]
+
+    def predict(self, values: Mapping[str, Any]) -> dict[str, jax.Array]:
+        """Each sensor's one-step prediction h(m_k|k−1) (:meth:`one_step_predictive`)."""
+        return self.one_step_predictive(values)[1]
+
+    def predictive_sd(self, values: Mapping[str, Any]) -> dict[str, jax.Array]:
+        """Each sensor's one-step predictive sd √S_k,jj (:meth:`one_step_predictive`)."""
+        return self.one_step_predictive(values)[2]
+
     def interior_index(self, values: Mapping[str, Any]) -> int:
         """The index of the state reported as the interior temperature."""
         return int(self.state_space(values).interior_index)

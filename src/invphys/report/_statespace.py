@@ -17,7 +17,12 @@ import numpy as np
 
 from ._figures import _plt, _save
 
-__all__ = ["plot_interior_temperature", "state_space_result", "state_space_verdicts"]
+__all__ = [
+    "add_posterior",
+    "plot_interior_temperature",
+    "state_space_result",
+    "state_space_verdicts",
+]
 
 _Z90 = 1.6448536269514722
 #: Ljung–Box p below which the innovations count as not white.
@@ -123,6 +128,7 @@ def state_space_result(
     return {
         "invphys_version": version,
         "title": title or "invphys state-space fit",
+        "identifiability": {"statements": _statements(parameters)},
         "mode": "state_space",
         "parameters": parameters,
         "fit": {
@@ -141,3 +147,79 @@ def state_space_result(
         "figures": figures,
         "warnings": warnings,
     }
+
+
+def _statements(parameters: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """One sentence per free parameter that is not determined, with its reason."""
+    return [
+        f"{name} is not determined by these data: {e['reason']}."
+        for name, e in parameters.items()
+        if e.get("determined") is False and e.get("reason")
+    ]
+
+
+def add_posterior(
+    result: dict[str, Any],
+    params: Mapping[str, Any],
+    fit: Any,
+    post: Any,
+    variants: Mapping[str, Mapping[str, float]] | None = None,
+) -> None:
+    """Put an emcee posterior of a state-space fit into its ``result.json`` content (in place).
+
+    Every free parameter's ``value``, ``stderr`` and ``ci90`` become the posterior median,
+    sd and 5–95 % quantiles (``source: "posterior"``), the best fit and its Laplace σ and
+    interval moving to ``best_fit``, ``best_fit_stderr`` and ``best_fit_ci90``; the
+    ``mcmc`` block is the sampler's (:meth:`~invphys.fit.SampleResult.to_dict`, its
+    diagnostics and verdict). Beside the Laplace verdicts (:func:`state_space_verdicts`)
+    a physical parameter is not determined when more than 10 % of its posterior lies in
+    the outer 5 % of its range, or when the model-structure ``variants`` (label →
+    ``{parameter: best fit}``) spread it wider than its posterior interval
+    (:func:`invphys.report._determined.reasons_for`'s ``bound_mass`` and ``structural``).
+    """
+    from ._determined import reasons_for
+
+    for name, e in result["parameters"].items():
+        if e.get("fixed") or name not in post.values:
+            continue
+        e["best_fit"], e["best_fit_stderr"], e["best_fit_ci90"] = (
+            e["value"],
+            e.get("stderr"),
+            e.get("ci90"),
+        )
+        lo, hi = post.ci90[name]
+        e.update(
+            value=float(post.values[name]),
+            stderr=float(post.stderr[name]),
+            ci90=[float(lo), float(hi)],
+            source="posterior",
+        )
+        if name.startswith(("sigma_", "process_noise_")):
+            continue
+        vals = {
+            label: float(v[name])
+            for label, v in (variants or {}).items()
+            if name in v and v[name] is not None and math.isfinite(v[name])
+        }
+        found = [
+            (code, words)
+            for code, words in reasons_for(
+                name,
+                e,
+                params[name],
+                best=float(fit.values[name]),
+                stderr=float(fit.stderr[name]),
+                flagged=False,
+                samples=post.samples.get(name),
+                variants=vals,
+            )
+            if code in ("bound_mass", "structural")
+        ]
+        if found:
+            e["determined"] = False
+            e["reason"] = "; ".join(w for w in (e.get("reason"), *(w for _, w in found)) if w)
+            e["reasons"] = [c for c, _ in found]
+    result["mcmc"] = post.to_dict()
+    result["identifiability"] = {"statements": _statements(result["parameters"])}
+    if not post.converged:
+        result["warnings"].append("the posterior sample did not converge: " + post.verdict)
