@@ -470,8 +470,10 @@ def _fit_state_space_run(
         for o in problem.observations
     }
     result["fit"]["rmse_unit"] = {o.name: o.unit for o in problem.observations}
+    result["model_adequacy"] = ss_report.innovation_adequacy(diag)
     if post is not None:
         ss_report.add_posterior(result, problem.params, fit, post, variants)
+    result = ss_report.complete_result(result, run, problem, fit, post)
     more = extra(result, fit) if callable(extra) else extra
     if more:
         result.update(more)

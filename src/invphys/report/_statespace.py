@@ -19,6 +19,8 @@ from ._figures import _plt, _save
 
 __all__ = [
     "add_posterior",
+    "complete_result",
+    "innovation_adequacy",
     "plot_interior_temperature",
     "state_space_result",
     "state_space_verdicts",
@@ -223,3 +225,131 @@ def add_posterior(
     result["identifiability"] = {"statements": _statements(result["parameters"])}
     if not post.converged:
         result["warnings"].append("the posterior sample did not converge: " + post.verdict)
+
+
+def innovation_adequacy(innovations: Mapping[str, Mapping[str, float]]) -> dict[str, Any]:
+    """The ``model_adequacy`` block of a state-space fit: Ljung–Box on each sensor's
+    standardised innovations (the residuals of record), Holm-adjusted over the sensors.
+
+    A correct model's innovations are white with unit variance; p < :data:`WHITENESS_P`
+    after the adjustment fails the test (the model is not adequate).
+    """
+    names = list(innovations)
+    ps = np.array([float(innovations[n]["ljung_box_p"]) for n in names])
+    order = np.argsort(ps)
+    adjusted = np.empty_like(ps)
+    running = 0.0
+    for rank, i in enumerate(order):  # Holm's step-down adjustment
+        running = max(running, min(1.0, (len(ps) - rank) * ps[i]))
+        adjusted[i] = running
+    tests = []
+    for j, n in enumerate(names):
+        d = innovations[n]
+        passed = bool(adjusted[j] >= WHITENESS_P)
+        tests.append(
+            {
+                "test": "ljung_box_innovations",
+                "sensor": n,
+                "statistic": float(d["ljung_box_q"]),
+                "df": int(d["ljung_box_lags"]),
+                "p_value": float(ps[j]),
+                "p_adjusted": float(adjusted[j]),
+                "threshold": WHITENESS_P,
+                "passed": passed,
+                "description": f"{n}: the standardised innovations are "
+                + ("white" if passed else "autocorrelated")
+                + f" (lag-1 {d['lag1']:+.2f}, Ljung–Box over {d['ljung_box_lags']} lags, "
+                f"p = {ps[j]:.2g})",
+            }
+        )
+    failed = [t for t in tests if not t["passed"]]
+    return {
+        "verdict": "not adequate" if failed else "adequate",
+        "alpha": WHITENESS_P,
+        "tests": tests,
+        "advice": [
+            "the filter's innovations keep a structure the process noise does not absorb: "
+            "try another conduction model (soil_column, slab) or a fitted sensor offset "
+            '(calibration = { offset = "fit" })'
+        ]
+        if failed
+        else [],
+        "offset_variant": None,
+    }
+
+
+def _block(method: str, names, units, cov) -> dict[str, Any]:
+    cov = np.atleast_2d(np.asarray(cov, dtype=float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sd = np.sqrt(np.diag(cov))
+        corr = cov / np.outer(sd, sd)
+
+    def m(a):
+        return [[float(x) if math.isfinite(x) else None for x in row] for row in a]
+
+    return {
+        "method": method,
+        "parameters": list(names),
+        "units": list(units),
+        "covariance": m(cov),
+        "correlation": m(corr),
+    }
+
+
+def complete_result(
+    result: dict[str, Any], run: Any, problem: Any, fit: Any, post: Any = None
+) -> dict[str, Any]:
+    """The keys every ``result.json`` carries (result.schema.json), for a state-space fit:
+    the schema version, the run's SHA-256, model and inputs, each parameter's bounds and
+    initial value, the step counts and the covariances (joint Laplace, and the posterior
+    draws' when sampled)."""
+    from ._result import SCHEMA_VERSION, _model_description
+
+    model = _model_description(run)
+    model["description"] += (
+        f"; grey-box state space (process noise, {problem.method.upper()} likelihood)"
+    )
+    model["process_noise"] = True
+    for name, e in result["parameters"].items():
+        p = problem.params[name]
+        e.setdefault("stderr", None)
+        e.setdefault("ci90", None)
+        e.setdefault("source", "least_squares")
+        e.update(initial=float(p.value), lower=p.lower, upper=p.upper)
+        e["at_bound"] = bool(
+            not p.fixed and name in fit.free and not math.isfinite(fit.stderr[name])
+            and any(b is not None and abs(fit.values[name] - b) <= 1e-6 * max(1.0, abs(b))
+                    for b in (p.lower, p.upper))
+        )  # fmt: skip
+    f = result["fit"]
+    f["loss"] = "linear"
+    f["steps"] = {
+        "solves": [int(fit.n_steps)],
+        "final_solve": int(fit.n_steps),
+        "total": int(fit.n_steps),
+        "max_steps": int(run.fit.max_steps),
+    }
+    units = [problem.params[n].unit or "" for n in fit.free]
+    covariance = {"best_fit": _block("laplace", fit.free, units, fit.covariance), "posterior": None}
+    if post is not None and post.free:
+        x = np.stack([np.asarray(post.samples[n], dtype=float) for n in post.free])
+        block = _block(
+            "samples", post.free, [post.params[n].unit or "" for n in post.free], np.cov(x)
+        )
+        covariance["posterior"] = {**block, "n_draws": int(x.shape[1])}
+    ident = result.setdefault("identifiability", {"statements": []})
+    bad = [n for n, e in result["parameters"].items() if e.get("determined") is False]
+    ident["summary"] = (
+        "Not determined by these data: " + ", ".join(bad) + "." if bad
+        else "Every free parameter is determined by these data."
+    )  # fmt: skip
+    result["warnings"] = list(run.warnings) + list(result["warnings"])
+    result.setdefault("mcmc", None)
+    return {
+        "schema_version": SCHEMA_VERSION,
+        **result,
+        "run_sha256": run.run_sha256,
+        "model": model,
+        "covariance": covariance,
+        "inputs": [{"role": i.role, "path": str(i.path), "sha256": i.sha256} for i in run.inputs],
+    }
