@@ -80,3 +80,52 @@ def test_emcee_samples_the_filter_likelihood(demo_result):
     expect = float(jax.jit(problem.log_likelihood)(space.to_values(z)))
     expect += float(space.log_prior_unconstrained(z))
     assert float(post.log_prob[-1, 0]) == pytest.approx(expect, rel=1e-9, abs=1e-7)
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+def thermal_only_state_space_text(text: str) -> str:
+    """A shipped run file with process noise on, white noise and only its thermal sensor
+    (a reflected-shortwave pyranometer would measure the albedo itself)."""
+    text = state_space_text(text)
+    blocks = re.split(r"(?=^\[\[sensors\]\])", text, flags=re.M)
+    return "".join(b for b in blocks if 'kind = "reflected_shortwave"' not in b)
+
+
+def _payerne_measured(run) -> float:
+    """swu/ghi by least squares through the origin where ghi > 200 W m-2 (the two BSRN
+    pyranometers, on the run's steps)."""
+    swu = np.asarray(run.observations["swu"].values, float)
+    ghi = np.asarray(run.drivers["shortwave_down"], float)
+    m = np.isfinite(swu) & np.isfinite(ghi) & (ghi > 200.0)
+    return float(np.sum(swu[m] * ghi[m]) / np.sum(ghi[m] ** 2))
+
+
+@pytest.mark.parametrize("example", ["payerne-bsrn", "your-own-csv"])
+def test_real_day_albedo_covers_the_radiometers_or_is_not_determined(example, tmp_path):
+    """The Payerne day (thermal sensor only; the BSRN pyranometers measure the albedo) and
+    examples/your-own-csv (the demo's SURFRAD day as user CSVs; radiometers 0.184)."""
+    src = ROOT / "examples" / example
+    measured = (
+        _payerne_measured(load_run(src / "run.toml"))
+        if example == "payerne-bsrn"
+        else measured_albedo()[0]
+    )
+    for f in src.glob("*.csv"):
+        (tmp_path / f.name).write_bytes(f.read_bytes())
+    (tmp_path / "run.toml").write_text(
+        thermal_only_state_space_text((src / "run.toml").read_text())
+    )
+    run = load_run(tmp_path / "run.toml")
+    assert run.model.process_noise and [s.kind for s in run.sensors] in (
+        ["longwave_up"],
+        ["surface_temperature"],
+    )
+    fit_run(run, tmp_path / "out", progress=False, mcmc=False)
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    albedo = result["parameters"]["albedo"]
+    ci = albedo["ci90"]
+    covers = ci is not None and ci[0] <= measured <= ci[1]
+    assert covers or (albedo["determined"] is False and albedo["reason"]), (albedo, measured)
+    assert result["fit"]["log_likelihood_kind"] == "EKF approximation"

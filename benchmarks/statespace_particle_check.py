@@ -1,0 +1,55 @@
+"""The EKF log-likelihood of the demo day against a bootstrap particle filter (10⁴ particles).
+
+Run: ``PYTHONPATH=src python benchmarks/statespace_particle_check.py [seeds]``. Fits the
+demo's state-space run file (``alamosa_state_space.toml``: BFGS, the best fit), then at
+the best fit evaluates the extended Kalman filter's log-likelihood and the particle
+filter's estimate (:func:`invphys.fit._particle.particle_log_likelihood`) over ``seeds``
+seeds (default 5). Prints one JSON line: the EKF value, the PF mean, its sd over the seeds
+and the gap EKF − PF (docs/validation.md).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+jax.config.update("jax_enable_x64", True)
+
+from invphys.build import build_state_space_problem, load_run  # noqa: E402
+from invphys.demo import _demo_state_space_path  # noqa: E402
+from invphys.fit import fit_state_space  # noqa: E402
+from invphys.fit._particle import particle_log_likelihood  # noqa: E402
+
+
+def main(seeds: int = 5, n_particles: int = 10_000) -> dict:
+    problem = build_state_space_problem(load_run(_demo_state_space_path()))
+    t0 = time.perf_counter()
+    fit = fit_state_space(problem)
+    t_fit = time.perf_counter() - t0
+    values = {k: jnp.asarray(v) for k, v in fit.values.items()}
+    ekf = float(jax.jit(problem.log_likelihood)(values))
+    pf = jax.jit(lambda key: particle_log_likelihood(problem, values, key, n_particles=n_particles))
+    t0 = time.perf_counter()
+    est = np.array([float(pf(jax.random.PRNGKey(s))) for s in range(seeds)])
+    t_pf = time.perf_counter() - t0
+    return {
+        "values": fit.values,
+        "ekf_log_likelihood": ekf,
+        "pf_log_likelihood_mean": float(est.mean()),
+        "pf_log_likelihood_sd": float(est.std(ddof=1)),
+        "pf_log_likelihood": est.tolist(),
+        "gap_ekf_minus_pf": ekf - float(est.mean()),
+        "n_particles": n_particles,
+        "seeds": seeds,
+        "fit_seconds": t_fit,
+        "pf_seconds": t_pf,
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(int(sys.argv[1]) if len(sys.argv) > 1 else 5)), flush=True)
