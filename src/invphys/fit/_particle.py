@@ -82,18 +82,13 @@ def bootstrap_particle_filter(
     -------
     log L̂, a scalar. [log of 1/the data's units]
     """
-    y = jnp.asarray(observations, dtype=float)
-    msk = jnp.asarray(mask, bool)
-    n_steps = y.shape[0]
     m0 = jnp.asarray(initial_mean, dtype=float)
-    nx = m0.shape[0]
-    q = jnp.broadcast_to(jnp.asarray(intensity, dtype=float), (nx,))
-    r = jnp.broadcast_to(jnp.asarray(measurement_variance, dtype=float), y.shape)
-    g = (
-        jnp.zeros((n_steps, nx))
-        if inflation is None
-        else jnp.broadcast_to(jnp.asarray(inflation, dtype=float), (n_steps, nx))
-    )
+    y, msk = jnp.asarray(observations, dtype=float), jnp.asarray(mask, bool)
+    shape = (y.shape[0], m0.shape[0])  # (steps, states)
+    nx = shape[1]
+    q = jnp.asarray(intensity, dtype=float) * jnp.ones(nx)
+    r = jnp.asarray(measurement_variance, dtype=float) * jnp.ones(y.shape)
+    g = jnp.zeros(shape) if inflation is None else jnp.asarray(inflation, float) * jnp.ones(shape)
     dt = jnp.asarray(time_step, dtype=float)
     P0 = jnp.asarray(initial_cov, dtype=float)
     L0 = jnp.linalg.cholesky(P0 + 1e-300 * jnp.eye(nx) + 1e-12 * jnp.diag(jnp.diag(P0)))
@@ -119,7 +114,7 @@ def bootstrap_particle_filter(
         x = x[systematic_resample(k_res, logw)]
         return (x, key), ll
 
-    _, lls = jax.lax.scan(step, (x0, key), (jnp.arange(n_steps), y, msk, r, g))
+    _, lls = jax.lax.scan(step, (x0, key), (jnp.arange(shape[0]), y, msk, r, g))
     return jnp.sum(lls)
 
 
