@@ -26,6 +26,7 @@ import math
 import time
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -193,7 +194,7 @@ def _variants_table(fit, variant_stats: list) -> dict:
 
 def _demo_sections(fitted: dict, fit, variant_stats: list, t0: float) -> dict:
     """The demo's own ``result.json`` sections: the variants table and the validation."""
-    result = {"variants": _variants_table(fit, variant_stats)}
+    result: dict[str, Any] = {"variants": _variants_table(fit, variant_stats)}
     a_meas, n_meas = measured_albedo()
     p = fitted["parameters"]["albedo"]
     lo, hi = p["ci90"] if p.get("ci90") else (float("nan"), float("nan"))
