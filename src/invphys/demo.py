@@ -188,7 +188,8 @@ def _variants_table(fit, variant_stats: list) -> dict:
         "emissivity prior), their log-likelihood the exact Gaussian AR(1) (or white) "
         "likelihood at the best fit with the noise parameters estimated from its residuals. "
         "Both are likelihoods of the same uw_ir series, so the information criteria compare "
-        "them (up to the EKF's approximation).",
+        "them (up to the EKF's approximation; docs/validation.md checks it against a "
+        "bootstrap particle filter of 10⁴ particles on this day).",
     }
 
 
