@@ -35,7 +35,7 @@ def demo_result(tmp_path_factory):
     text = state_space_text(_demo_path().read_text()).replace("walkers = 16", "walkers = 32")
     assert "process_noise = true" in text and 'model = "white"' in text
     (tmp / "run.toml").write_text(text)
-    fit_run(load_run(tmp / "run.toml"), tmp / "out", progress=False)
+    fit_run(load_run(tmp / "run.toml"), tmp / "out", progress=False, mcmc=False)
     return tmp / "out"
 
 
