@@ -92,7 +92,7 @@ def test_demo_end_to_end(demo_out, check_result_schema):
 @pytest.mark.xfail(
     strict=True,
     reason="the state-space demo's chains (2 × 16 walkers × 4000 steps, kept to fit the "
-    "3-minute budget) are ~20-30 autocorrelation times long, short of the 50 τ, R-hat and "
+    "3-minute budget) are ~10-17 autocorrelation times long, short of the 50 τ, R-hat and "
     "ESS the convergence check asks (issue 17)",
 )
 def test_demo_posterior_converged(demo_out):
