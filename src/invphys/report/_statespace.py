@@ -17,7 +17,14 @@ import numpy as np
 
 from ._figures import _plt, _save
 
-__all__ = ["plot_interior_temperature", "state_space_result", "state_space_verdicts"]
+__all__ = [
+    "add_posterior",
+    "complete_result",
+    "innovation_adequacy",
+    "plot_interior_temperature",
+    "state_space_result",
+    "state_space_verdicts",
+]
 
 _Z90 = 1.6448536269514722
 #: Ljung–Box p below which the innovations count as not white.
@@ -123,6 +130,7 @@ def state_space_result(
     return {
         "invphys_version": version,
         "title": title or "invphys state-space fit",
+        "identifiability": {"statements": _statements(parameters)},
         "mode": "state_space",
         "parameters": parameters,
         "fit": {
@@ -140,4 +148,208 @@ def state_space_result(
         "innovations": dict(innovations),
         "figures": figures,
         "warnings": warnings,
+    }
+
+
+def _statements(parameters: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """One sentence per free parameter that is not determined, with its reason."""
+    return [
+        f"{name} is not determined by these data: {e['reason']}."
+        for name, e in parameters.items()
+        if e.get("determined") is False and e.get("reason")
+    ]
+
+
+def add_posterior(
+    result: dict[str, Any],
+    params: Mapping[str, Any],
+    fit: Any,
+    post: Any,
+    variants: Mapping[str, Mapping[str, float]] | None = None,
+) -> None:
+    """Put an emcee posterior of a state-space fit into its ``result.json`` content (in place).
+
+    Every free parameter's ``value``, ``stderr`` and ``ci90`` become the posterior median,
+    sd and 5–95 % quantiles (``source: "posterior"``), the best fit and its Laplace σ and
+    interval moving to ``best_fit``, ``best_fit_stderr`` and ``best_fit_ci90``; the
+    ``mcmc`` block is the sampler's (:meth:`~invphys.fit.SampleResult.to_dict`, its
+    diagnostics and verdict). Beside the Laplace verdicts (:func:`state_space_verdicts`)
+    a physical parameter is not determined when more than 10 % of its posterior lies in
+    the outer 5 % of its range, or when the model-structure ``variants`` (label →
+    ``{parameter: best fit}``) spread it wider than its posterior interval
+    (:func:`invphys.report._determined.reasons_for`'s ``bound_mass`` and ``structural``).
+    """
+    from ._determined import reasons_for
+
+    for name, e in result["parameters"].items():
+        if e.get("fixed") or name not in post.values:
+            continue
+        e["best_fit"], e["best_fit_stderr"], e["best_fit_ci90"] = (
+            e["value"],
+            e.get("stderr"),
+            e.get("ci90"),
+        )
+        lo, hi = post.ci90[name]
+        e.update(
+            value=float(post.values[name]),
+            stderr=float(post.stderr[name]),
+            ci90=[float(lo), float(hi)],
+            source="posterior",
+        )
+        if name.startswith(("sigma_", "process_noise_")):
+            continue
+        vals = {
+            label: float(v[name])
+            for label, v in (variants or {}).items()
+            if name in v and v[name] is not None and math.isfinite(v[name])
+        }
+        found = [
+            (code, words)
+            for code, words in reasons_for(
+                name,
+                e,
+                params[name],
+                best=float(fit.values[name]),
+                stderr=float(fit.stderr[name]),
+                flagged=False,
+                samples=post.samples.get(name),
+                variants=vals,
+            )
+            if code in ("bound_mass", "structural")
+        ]
+        if found:
+            e["determined"] = False
+            e["reason"] = "; ".join(w for w in (e.get("reason"), *(w for _, w in found)) if w)
+            e["reasons"] = [c for c, _ in found]
+    result["mcmc"] = post.to_dict()
+    result["identifiability"] = {"statements": _statements(result["parameters"])}
+    if not post.converged:
+        result["warnings"].append("the posterior sample did not converge: " + post.verdict)
+
+
+def innovation_adequacy(innovations: Mapping[str, Mapping[str, float]]) -> dict[str, Any]:
+    """The ``model_adequacy`` block of a state-space fit: Ljung–Box on each sensor's
+    standardised innovations (the residuals of record), Holm-adjusted over the sensors.
+
+    A correct model's innovations are white with unit variance; p < :data:`WHITENESS_P`
+    after the adjustment fails the test (the model is not adequate).
+    """
+    names = list(innovations)
+    ps = np.array([float(innovations[n]["ljung_box_p"]) for n in names])
+    order = np.argsort(ps)
+    adjusted = np.empty_like(ps)
+    running = 0.0
+    for rank, i in enumerate(order):  # Holm's step-down adjustment
+        running = max(running, min(1.0, (len(ps) - rank) * ps[i]))
+        adjusted[i] = running
+    tests = []
+    for j, n in enumerate(names):
+        d = innovations[n]
+        passed = bool(adjusted[j] >= WHITENESS_P)
+        tests.append(
+            {
+                "test": "ljung_box_innovations",
+                "sensor": n,
+                "statistic": float(d["ljung_box_q"]),
+                "df": int(d["ljung_box_lags"]),
+                "p_value": float(ps[j]),
+                "p_adjusted": float(adjusted[j]),
+                "threshold": WHITENESS_P,
+                "passed": passed,
+                "description": f"{n}: the standardised innovations are "
+                + ("white" if passed else "autocorrelated")
+                + f" (lag-1 {d['lag1']:+.2f}, Ljung–Box over {d['ljung_box_lags']} lags, "
+                f"p = {ps[j]:.2g})",
+            }
+        )
+    failed = [t for t in tests if not t["passed"]]
+    return {
+        "verdict": "not adequate" if failed else "adequate",
+        "alpha": WHITENESS_P,
+        "tests": tests,
+        "advice": [
+            "the filter's innovations keep a structure the process noise does not absorb: "
+            "try another conduction model (soil_column, slab) or a fitted sensor offset "
+            '(calibration = { offset = "fit" })'
+        ]
+        if failed
+        else [],
+        "offset_variant": None,
+    }
+
+
+def _block(method: str, names, units, cov) -> dict[str, Any]:
+    cov = np.atleast_2d(np.asarray(cov, dtype=float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sd = np.sqrt(np.diag(cov))
+        corr = cov / np.outer(sd, sd)
+
+    def m(a):
+        return [[float(x) if math.isfinite(x) else None for x in row] for row in a]
+
+    return {
+        "method": method,
+        "parameters": list(names),
+        "units": list(units),
+        "covariance": m(cov),
+        "correlation": m(corr),
+    }
+
+
+def complete_result(
+    result: dict[str, Any], run: Any, problem: Any, fit: Any, post: Any = None
+) -> dict[str, Any]:
+    """The keys every ``result.json`` carries (result.schema.json), for a state-space fit:
+    the schema version, the run's SHA-256, model and inputs, each parameter's bounds and
+    initial value, the step counts and the covariances (joint Laplace, and the posterior
+    draws' when sampled)."""
+    from ._result import SCHEMA_VERSION, _model_description
+
+    model = _model_description(run)
+    model["description"] += (
+        f"; grey-box state space (process noise, {problem.method.upper()} likelihood)"
+    )
+    model["process_noise"] = True
+    for name, e in result["parameters"].items():
+        p = problem.params[name]
+        e.setdefault("stderr", None)
+        e.setdefault("ci90", None)
+        e.setdefault("source", "least_squares")
+        e.update(initial=float(p.value), lower=p.lower, upper=p.upper)
+        e["at_bound"] = bool(
+            not p.fixed and name in fit.free and not math.isfinite(fit.stderr[name])
+            and any(b is not None and abs(fit.values[name] - b) <= 1e-6 * max(1.0, abs(b))
+                    for b in (p.lower, p.upper))
+        )  # fmt: skip
+    f = result["fit"]
+    f["loss"] = "linear"
+    f["steps"] = {
+        "solves": [int(fit.n_steps)],
+        "final_solve": int(fit.n_steps),
+        "total": int(fit.n_steps),
+        "max_steps": int(run.fit.max_steps),
+    }
+    units = [problem.params[n].unit or "" for n in fit.free]
+    covariance = {"best_fit": _block("laplace", fit.free, units, fit.covariance), "posterior": None}
+    if post is not None and post.free:
+        x = np.stack([np.asarray(post.samples[n], dtype=float) for n in post.free])
+        block = _block(
+            "samples", post.free, [post.params[n].unit or "" for n in post.free], np.cov(x)
+        )
+        covariance["posterior"] = {**block, "n_draws": int(x.shape[1])}
+    ident = result.setdefault("identifiability", {"statements": []})
+    bad = [n for n, e in result["parameters"].items() if e.get("determined") is False]
+    ident["summary"] = (
+        "Not determined by these data: " + ", ".join(bad) + "." if bad
+        else "Every free parameter is determined by these data."
+    )  # fmt: skip
+    result["warnings"] = list(run.warnings) + list(result["warnings"])
+    result.setdefault("mcmc", None)
+    return {
+        "schema_version": SCHEMA_VERSION,
+        **result,
+        "run_sha256": run.run_sha256,
+        "model": model,
+        "covariance": covariance,
+        "inputs": [{"role": i.role, "path": str(i.path), "sha256": i.sha256} for i in run.inputs],
     }
