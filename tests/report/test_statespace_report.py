@@ -67,3 +67,32 @@ def test_one_step_terms_sum_to_the_log_likelihood_by_the_chain_rule():
     )
     assert np.all(np.asarray(terms["s2"])[[3, 4]] == 0.0)
     np.testing.assert_allclose(np.asarray(sd["s1"]), np.sqrt(s11), rtol=1e-12)
+
+
+def test_each_state_space_reason_has_its_code():
+    """One constructed fit per state-space reason: no Laplace interval, innovations not
+    white, and an informative-prior parameter at a bound (the others then conditional)."""
+    from invphys.fit import Normal
+    from invphys.report._statespace import _coded_verdicts
+
+    params = {
+        "albedo": Param(0.2, 0.05, 0.6),
+        "emissivity": Param(0.95, 0.8, 1.0, prior=Normal(0.95, 0.02)),
+        "r_value": Param(0.5, 0.001, 5.0),
+    }
+    nan = float("nan")
+    fit = types.SimpleNamespace(
+        free=("albedo", "emissivity", "r_value"),
+        stderr={"albedo": 0.01, "emissivity": nan, "r_value": 0.1},
+    )
+    white = {"uw_ir": _diag(0.4)}
+    coded = _coded_verdicts(params, fit, white)
+    assert coded["emissivity"][2] == "no_interval"
+    assert coded["albedo"][2] == coded["r_value"][2] == "conditional_on_bound"
+    assert "conditional on it" in coded["albedo"][1]
+    coded = _coded_verdicts(params, fit, {"uw_ir": _diag(0.001)})
+    assert coded["albedo"][:1] == (False,) and coded["albedo"][2] == "not_white"
+    free = types.SimpleNamespace(
+        free=fit.free, stderr={"albedo": 0.01, "emissivity": 0.01, "r_value": 0.1}
+    )
+    assert all(v == (True, None, None) for v in _coded_verdicts(params, free, white).values())

@@ -17,6 +17,11 @@ A parameter is *not determined* when any of these holds (the code in ``reasons``
   more than its interval's width (a parameter the misfit trades against);
 - ``no_interval``: no interval could be computed.
 
+A state-space fit (``[model] process_noise = true``; :mod:`invphys.report._statespace`)
+adds two: ``not_white``, its innovations fail Ljung–Box, and ``conditional_on_bound``,
+another physical parameter with an informative prior ended at a bound (this interval is
+conditional on it).
+
 The identifiability statements are rebuilt from the same verdicts (the weak directions
 and correlations are said once, in the identifiability summary), so the statements, the
 flags and the tables agree.

@@ -107,6 +107,8 @@ _REASON_WORDS = {
     "weak_direction": "weak direction",
     "misfit_offset": "moved by a sensor offset",
     "no_interval": "no interval",
+    "not_white": "innovations not white",
+    "conditional_on_bound": "conditional on a parameter at a bound",
 }
 
 

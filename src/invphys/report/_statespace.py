@@ -70,7 +70,16 @@ def state_space_verdicts(
     physical parameter with an informative prior pushed to a bound (the fit compensates a
     structural misfit there, and the others' intervals are conditional on it).
     """
-    out: dict[str, tuple[bool, str | None]] = {}
+    coded = _coded_verdicts(params, fit, innovations)
+    return {n: (d, reason) for n, (d, reason, _) in coded.items()}
+
+
+def _coded_verdicts(
+    params: Mapping[str, Any], fit: Any, innovations: Mapping[str, Mapping[str, float]]
+) -> dict[str, tuple[bool, str | None, str | None]]:
+    """:func:`state_space_verdicts` with the reason's code (result.schema.json's
+    ``reasons``): ``no_interval``, ``not_white`` or ``conditional_on_bound``."""
+    out: dict[str, tuple[bool, str | None, str | None]] = {}
     bad_white = [
         f"{name} (Ljung-Box p = {d['ljung_box_p']:.2g})"
         for name, d in innovations.items()
@@ -85,17 +94,23 @@ def state_space_verdicts(
     ]
     for n in fit.free:
         if not math.isfinite(fit.stderr[n]):
-            out[n] = (False, "no Laplace interval: at a bound or not constrained by the data")
+            out[n] = (
+                False,
+                "no Laplace interval: at a bound or not constrained by the data",
+                "no_interval",
+            )
         elif bad_white:
-            out[n] = (False, "innovations not white: " + ", ".join(bad_white))
+            out[n] = (False, "innovations not white: " + ", ".join(bad_white), "not_white")
         elif pushed and not n.startswith(("sigma_", "process_noise_")):
             out[n] = (
                 False,
                 f"{', '.join(pushed)} ended at a bound against its prior: the model "
-                "compensates a structural misfit there",
+                "compensates a structural misfit there, and this interval is conditional "
+                "on it",
+                "conditional_on_bound",
             )
         else:
-            out[n] = (True, None)
+            out[n] = (True, None, None)
     return out
 
 
@@ -110,7 +125,7 @@ def state_space_result(
     version: str = "",
 ) -> dict[str, Any]:
     """The ``result.json`` content of a state-space fit (docs/outputs.md)."""
-    verdicts = state_space_verdicts(problem.params, fit, innovations)
+    verdicts = _coded_verdicts(problem.params, fit, innovations)
     parameters = {}
     for name, p in problem.params.items():
         entry: dict[str, Any] = {
@@ -123,9 +138,10 @@ def state_space_result(
             se = fit.stderr[name]
             entry["stderr"] = se if math.isfinite(se) else None
             entry["ci90"] = [lo, hi] if math.isfinite(lo) and math.isfinite(hi) else None
-            entry["determined"], reason = verdicts[name]
+            entry["determined"], reason, code = verdicts[name]
             if reason:
                 entry["reason"] = reason
+                entry["reasons"] = [code]
         parameters[name] = entry
     return {
         "invphys_version": version,
@@ -220,7 +236,7 @@ def add_posterior(
         if found:
             e["determined"] = False
             e["reason"] = "; ".join(w for w in (e.get("reason"), *(w for _, w in found)) if w)
-            e["reasons"] = [c for c, _ in found]
+            e["reasons"] = [*(e.get("reasons") or []), *(c for c, _ in found)]
     result["mcmc"] = post.to_dict()
     result["identifiability"] = {"statements": _statements(result["parameters"])}
     if not post.converged:
