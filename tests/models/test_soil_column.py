@@ -173,3 +173,43 @@ def test_cyclic_spin_up_errors():
         m.simulate(SURFACE, d, 600.0)
     with pytest.raises(ValueError, match="spin_up must be one of"):
         ThermalModel(spin_up="previous_week")
+
+
+@pytest.mark.slow
+def test_previous_day_spin_up_is_the_limit_of_a_long_run_and_differentiable():
+    """Spun up over the day before the window (``previous_day``), the column starts the window
+    as a plain run (no spin-up, from the uniform deep temperature) does after 40 days of the
+    same periodic forcing: to 0.01 K in every cell and in T_s over the window."""
+    dt, n_day, days = 3600.0, 24, 40
+    day = _drivers(n=n_day, dt=dt)
+    repeat = jax.tree_util.tree_map(lambda v: None if v is None else jnp.tile(v, days), day)
+    two = jax.tree_util.tree_map(lambda v: None if v is None else jnp.tile(v, 2), day)
+    spun = ThermalModel(conduction="soil_column", spin_up="previous_day")
+    plain = ThermalModel(conduction="soil_column")
+
+    @jax.jit
+    def window(p):  # the window: the second day, after the spin-up day
+        r = spun.simulate(p, two, dt)
+        return r.surface_temperature[n_day:], r.slab_temperature[n_day - 1]
+
+    p = {k: jnp.asarray(v) for k, v in SURFACE.items()}
+    ts, cells = window(p)
+    long = plain.simulate(p, repeat, dt)
+    ts_long = long.surface_temperature[-n_day:]
+    cells_long = long.slab_temperature[-n_day - 1]
+    assert float(jnp.max(jnp.abs(cells - cells_long))) < 0.01
+    assert float(jnp.max(jnp.abs(ts - ts_long))) < 0.01
+    # the long run has converged: its last two days agree (else the comparison is moot)
+    prev = long.surface_temperature[-2 * n_day : -n_day]
+    assert float(jnp.max(jnp.abs(prev - ts_long))) < 1e-3
+    assert float(jnp.max(jnp.abs(cells - p["deep_temperature"]))) > 1.0  # not the start
+
+    # differentiable through the spin-up: the window's mean T_s against central differences
+    def mean_ts(q):
+        return jnp.mean(window(q)[0])
+
+    grad = jax.jit(jax.grad(mean_ts))(p)
+    for name, eps in (("thermal_inertia_top", 1e-2), ("deep_temperature", 1e-4), ("albedo", 1e-6)):
+        up = mean_ts({**p, name: p[name] + eps})
+        down = mean_ts({**p, name: p[name] - eps})
+        assert float(grad[name]) == pytest.approx(float((up - down) / (2 * eps)), rel=1e-5)

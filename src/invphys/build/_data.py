@@ -126,13 +126,25 @@ def load_data(spec: RunSpec) -> RunData:
     ]
     tables = _read_logs(spec, _column_requests(spec), inputs, warnings)
     grid = _model_grid(spec, tables)
+    n_spin = _spin_up_steps(spec, tables, grid)
     warnings = _counted_in_window(warnings, tables, grid, spec.model.time_step)
     drivers, obs_raw, alignment = _align(spec, tables, grid)
     _fill_unlogged(spec, drivers, len(grid), warnings)
     driver_ok, segments, gaps = _segments(spec, drivers, len(grid), warnings)
-    observations = _observations(spec, obs_raw, driver_ok, gaps, warnings)
-    observations.update(_rgb_observations(spec.rgb_sensors, obs_raw, driver_ok, spec.model.max_gap))
-    surfaces = _initial_temperatures(spec, drivers["air_temperature"])
+    _check_spin_up_drivers(spec, grid, n_spin, segments)
+    if n_spin and len(segments) > 1:
+        warnings.append(
+            f'spin_up = "previous_day": only the first segment of drivers (steps 0-'
+            f"{segments[0][1]}, the spin-up day and the window's start) is modelled; the "
+            f"{len(segments) - 1} after the long gap(s) would need a spin-up of their own"
+        )
+        segments = segments[:1]
+    gaps["spin_up_steps"] = n_spin
+    # the spin-up day's rows drive the model but are not fitted: no observation there
+    fitted = driver_ok & (np.arange(len(grid)) >= n_spin)
+    observations = _observations(spec, obs_raw, fitted, gaps, warnings)
+    observations.update(_rgb_observations(spec.rgb_sensors, obs_raw, fitted, spec.model.max_gap))
+    surfaces = _initial_temperatures(spec, drivers["air_temperature"][n_spin:])
     sensors = tuple(d.sensor for d in spec.sensors)
     warnings += _undetermined(spec, surfaces, sensors, observations, drivers, driver_ok, grid)
     return RunData(
@@ -245,10 +257,27 @@ def _model_grid(spec: RunSpec, tables: Mapping[str, LogTable]) -> pd.DatetimeInd
     spans = {n: _span(t) for n, t in tables.items()}
     start = max(a for a, _ in spans.values())
     end = min(b for _, b in spans.values())
+    first = start
     start = start if m.start is None else max(start, m.start)
     end = end if m.end is None else min(end, m.end)
+    if m.spin_up == "previous_day":
+        # the fitted window starts at [model] start (else a day after the logs' start) on
+        # the grid; the grid itself a day earlier, for the spin-up
+        window = model_grid(start if m.start is not None else first + SPIN_UP_DAY, end, m.time_step)
+        if len(window) and window[0] - SPIN_UP_DAY < first:
+            raise RunFileError(
+                "fewer than 24 h of drivers precede the fitted window",
+                file=spec.ctx.label,
+                key='[model] spin_up = "previous_day"',
+                expected=f"logs that begin by {(window[0] - SPIN_UP_DAY).isoformat()} (24 h "
+                f"before the fitted window's first step, {window[0].isoformat()}), or an "
+                "earlier [model] start",
+                found=f"the logs overlap from {first.isoformat()}: "
+                f"{(window[0] - first) / pd.Timedelta('1h'):.1f} h before the window",
+            )
+        start = window[0] - SPIN_UP_DAY if len(window) else start
     grid = model_grid(start, end, m.time_step)
-    if len(grid) < 3:
+    if len(grid) - _spin_up_steps(spec, tables, grid) < 3:
         found = "; ".join(f"{n}: {a.isoformat()} to {b.isoformat()}" for n, (a, b) in spans.items())
         raise RunFileError(
             "the logs (and [model] start/end) leave fewer than 3 model steps",
@@ -258,6 +287,39 @@ def _model_grid(spec: RunSpec, tables: Mapping[str, LogTable]) -> pd.DatetimeInd
             found=found,
         )
     return grid
+
+
+#: The spin-up of ``spin_up = "previous_day"``: the day before the fitted window.
+SPIN_UP_DAY = pd.Timedelta("1D")
+
+
+def _spin_up_steps(spec: RunSpec, tables, grid: pd.DatetimeIndex) -> int:
+    """The grid's leading spin-up steps: a day with ``spin_up = "previous_day"``, else 0."""
+    if spec.model.spin_up != "previous_day":
+        return 0
+    if SPIN_UP_DAY % pd.Timedelta(spec.model.time_step):
+        raise RunFileError(
+            "the spin-up day is not a whole number of model steps",
+            file=spec.ctx.label,
+            key=f'[model] time_step = "{spec.settings["model"]["time_step"]}"',
+            expected='a time step that divides 24 h, with spin_up = "previous_day"',
+            found=f"{pd.Timedelta(spec.model.time_step)}",
+        )
+    return min(int(round(SPIN_UP_DAY / pd.Timedelta(spec.model.time_step))), len(grid))
+
+
+def _check_spin_up_drivers(spec: RunSpec, grid, n_spin: int, segments) -> None:
+    """The spin-up day and the window's start in one segment of valid drivers."""
+    if n_spin == 0 or any(a == 0 and b > n_spin for a, b in segments):
+        return
+    raise RunFileError(
+        "the drivers of the spin-up day have a gap longer than [model] max_gap",
+        file=spec.ctx.label,
+        key='[model] spin_up = "previous_day"',
+        expected=f"valid drivers (gaps of at most max_gap = {spec.model.max_gap} steps) from "
+        f"{grid[0].isoformat()} to the window's first step, {grid[n_spin].isoformat()}",
+        found=f"the drivers' segments (steps): {', '.join(f'{a}-{b}' for a, b in segments)}",
+    )
 
 
 def _span(table: LogTable) -> tuple[pd.Timestamp, pd.Timestamp]:

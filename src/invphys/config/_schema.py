@@ -639,9 +639,11 @@ class ModelSpec:
     )
     spin_up: str = key(
         "str",
-        "the initial state: `none` (from the parameters) or `cyclic` (the periodic state of the "
-        "first day's drivers repeated, docs/physics.md §5.8; needs a day of data). Only with "
-        "`soil_column`",
+        "the initial state: `none` (from the parameters), `cyclic` (the periodic state of the "
+        "first day's drivers repeated, docs/physics.md §5.8; needs a day of data) or "
+        "`previous_day` (spun up over the 24 h of drivers before the fitted window, which "
+        "begins at `start`, else a day after the logs begin: the periodic state of that day; "
+        "its rows drive the model and are not fitted). Only with `soil_column`",
         "none",
         choices=SPIN_UP_MODES,
     )

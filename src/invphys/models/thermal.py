@@ -155,7 +155,7 @@ _CONDUCTION_SHORTHANDS: Mapping[str, Callable[[ThermalModel], AbstractConduction
 #: Conduction options of :class:`ThermalModel` (string shorthands of the components).
 CONDUCTION_MODELS = tuple(_CONDUCTION_SHORTHANDS)
 #: Initial-state options of :class:`ThermalModel` (``spin_up``).
-SPIN_UP_MODES = ("none", "cyclic")
+SPIN_UP_MODES = ("none", "cyclic", "previous_day")
 
 #: The string shorthands of ``ThermalModel(convection=...)``: each name and the component
 #: it stands for, built from the model's own fields (``characteristic_length``, ``air``, ...).
@@ -742,7 +742,10 @@ class ThermalModel(eqx.Module):
         The initial state: ``"none"`` (the component's, from the params) or ``"cyclic"``
         (the periodic state of the first ``period`` of drivers repeated: ``spin_up_iterations``
         Newton steps on the one-period map, docs/physics.md §5.8; needs a concrete
-        ``time_step`` and at least one period of drivers).
+        ``time_step`` and at least one period of drivers) or ``"previous_day"`` (the same
+        periodic state of the first period, which is then the day *before* the fitted
+        window: the drivers begin with that day and the run masks its observations, so the
+        window starts from the profile spun up over the previous day's drivers, §5.8).
     spin_up_iterations
         Newton steps of the cyclic spin-up. [1]
 
@@ -1118,7 +1121,7 @@ class ThermalModel(eqx.Module):
 
         carry = (_f(Ts0), _f(init.state))
         inputs = (xs, init.forcing)
-        if self.spin_up == "cyclic":
+        if self.spin_up in ("cyclic", "previous_day"):
             carry = self._cyclic(step, carry, inputs, time_step, n)
         return step, carry, inputs
 
@@ -1126,11 +1129,11 @@ class ThermalModel(eqx.Module):
         """The periodic initial carry of the first period (see :meth:`initial_state`)."""
         dt_value = _concrete(time_step)
         if dt_value is None:
-            raise ValueError("spin_up='cyclic' needs a concrete time_step (not traced)")
+            raise ValueError(f"spin_up={self.spin_up!r} needs a concrete time_step (not traced)")
         n_period = int(round(self.period / float(dt_value)))
         if n_period < 1 or n < n_period:
             raise ValueError(
-                f"spin_up='cyclic' needs at least one period of drivers ({n_period} steps of "
+                f"spin_up={self.spin_up!r} needs at least one period of drivers ({n_period} steps of "
                 f"{float(dt_value):g} s); got {n} steps"
             )
         period = jax.tree_util.tree_map(lambda v: v[:n_period], inputs)
