@@ -11,7 +11,7 @@ import pytest
 
 from invphys.build import build_problem, load_run
 from invphys.config import read_spec
-from invphys.io import RunFileError
+from invphys.io import InputError, RunFileError
 from invphys.models.materials import get_material
 
 RUN = """
@@ -96,3 +96,40 @@ def test_reflected_shortwave_follows_the_zenith_albedo(tmp_path):
     # invphys' default sun is Spencer's series (about 0.01 rad from pvlib's SPA)
     np.testing.assert_allclose(np.asarray(out["uw_solar"])[day], expected[day], rtol=3e-3)
     assert np.isfinite(np.asarray(out["uw_ir"])).all()
+
+
+PLATE = """
+[[sensors]]
+name = "g"
+kind = "ground_heat_flux"
+log = "surfrad"
+column = "uw_solar"
+depth = 0.05
+"""
+
+
+def test_ground_heat_flux_depth(tmp_path):
+    (tmp_path / "run.toml").write_text(RUN + PLATE)
+    spec = read_spec(tmp_path / "run.toml")
+    g = next(d.sensor for d in spec.sensors if d.sensor.name == "g")
+    assert g.kind == "ground_heat_flux" and g.depth == 0.05
+    assert spec.settings["sensors"][2]["depth"] == 0.05
+    assert "depth" not in spec.settings["sensors"][0]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "found"),
+    [
+        ('conduction = "soil_column"\nspin_up = "cyclic"', 'conduction = "semi_infinite"', "semi"),
+        ('kind = "ground_heat_flux"', 'kind = "sensible_heat_flux"', "sensible_heat_flux"),
+        ("depth = 0.05", "depth = -0.05", "-0.05"),
+    ],
+)
+def test_ground_heat_flux_depth_errors(tmp_path, old, new, found):
+    text = (RUN + PLATE).replace(old, new).replace('albedo_model = "zenith"\n', "")
+    (tmp_path / "run.toml").write_text(text)
+    with pytest.raises(InputError, match="depth") as info:
+        read_spec(tmp_path / "run.toml")
+    assert found in str(info.value)
+    line = next(i for i, t in enumerate(text.splitlines(), 1) if t.startswith("depth"))
+    assert f"line {line}" in str(info.value)

@@ -213,3 +213,87 @@ def test_previous_day_spin_up_is_the_limit_of_a_long_run_and_differentiable():
         up = mean_ts({**p, name: p[name] + eps})
         down = mean_ts({**p, name: p[name] - eps})
         assert float(grad[name]) == pytest.approx(float((up - down) / (2 * eps)), rel=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("dt", "depths", "amp_tol", "phase_tol"),
+    [
+        (60.0, (0.0, 0.01, 0.02, 0.05, 0.08, 0.1), 1e-2, 5e-3),
+        (600.0, (0.0, 0.02, 0.05, 0.08, 0.1), 1.5e-2, 1.5e-2),
+        (60.0, (0.2, 0.3), 3e-2, 1e-2),  # 1.6 and 2.4 damping depths: coarse cells
+    ],
+)
+def test_flux_at_depth_matches_the_homogeneous_half_space(dt, depths, amp_tol, phase_tol):
+    """G at a plate depth z in a homogeneous column driven by T_s = T₀ + θ cos ωt: the
+    half-space's G(z) = I √ω θ e^{−z/d} cos(ωt + π/4 − z/d) (Carslaw & Jaeger §2.6), d the
+    damping depth. Tolerances: backward Euler's phase error ≈ ωΔt/2 (2e-3 at 60 s, 2e-2 at
+    600 s) and the graded grid's interpolation between faces."""
+    i, c = 1200.0, 1.6e6
+    p = {**PARAMS, "thermal_inertia_top": i, "thermal_inertia": i}
+    p.update(volumetric_heat_capacity_top=c, volumetric_heat_capacity=c)
+    p = {k: jnp.asarray(v) for k, v in p.items()}
+    d = math.sqrt(2 * (i / c) ** 2 / W)
+    col = cd.SoilColumn()
+    init = col.init(p, None, jnp.asarray(dt))
+    dx = np.asarray(init.constants[0])
+    z = np.cumsum(dx) - dx / 2
+    theta, n = 10.0, int(round(2 * P / dt))
+    t = dt * np.arange(1, n + 1)
+
+    def step(s, ts):
+        g0, g1 = col.flux_coefficients(s, init.constants, {})
+        s_next = col.advance(s, ts, init.constants, {})
+        return s_next, (g0 + g1 * ts, s_next)
+
+    ts = jnp.asarray(280.0 + theta * np.cos(W * t))
+    start = jnp.asarray(280.0 + theta * np.exp(-z / d) * np.cos(-z / d))
+    _, (surface_flux, cells) = jax.lax.scan(step, start, ts)
+    # at depth 0: the surface G of the energy balance, to rounding
+    g0 = col.flux_at_depth(cells, ts, p, 0.0)
+    np.testing.assert_allclose(np.asarray(g0), np.asarray(surface_flux), rtol=0, atol=1e-9)
+    last = slice(n // 2, n)
+    for depth in depths:
+        g = _harmonic(t[last], np.asarray(col.flux_at_depth(cells, ts, p, depth))[last]) / theta
+        exact = i * math.sqrt(W) * math.exp(-depth / d) * np.exp(1j * (math.pi / 4 - depth / d))
+        assert abs(g) == pytest.approx(abs(exact), rel=amp_tol), depth
+        assert np.angle(g / exact) == pytest.approx(0.0, abs=phase_tol), depth
+    with pytest.raises(ValueError, match="below the soil column's bottom"):
+        col.flux_at_depth(cells, ts, p, 10.0)
+
+
+def test_ground_heat_flux_sensor_at_depth():
+    """The scene's G sensor: depth 0 is the surface G; depth > 0 the column's flux there;
+    a depth without a soil column is refused with the supported model named."""
+    from invphys.scene import Scene, Surface, SurfaceFluxSensor
+
+    model = ThermalModel(conduction="soil_column")
+    col = model.conduction_component
+    d = _drivers(n=12)
+    at5 = SurfaceFluxSensor("g5", "ground", flux="ground_heat_flux", depth=0.05, conduction=col)
+    scene = Scene(
+        (Surface("ground", model, d, 600.0),),
+        (SurfaceFluxSensor("g0", "ground", flux="ground_heat_flux"), at5),
+    )
+    out = scene.predict(SURFACE)
+    r = model.simulate(SURFACE, d, 600.0)
+    np.testing.assert_allclose(np.asarray(out["g0"]), np.asarray(r.conduction))
+    p = {k: jnp.asarray(v) for k, v in SURFACE.items()}
+    dx, k, _ = cd.SoilColumn().properties(p)
+    faces = np.cumsum(np.asarray(dx))
+    j = int(np.searchsorted(faces, 0.05)) - 1  # the faces around 5 cm, by hand
+    cells = np.asarray(r.slab_temperature)
+    kk, xx = np.asarray(k), np.asarray(dx)
+
+    def face_flux(m):  # between cells m and m + 1 (series conductance)
+        return (cells[:, m] - cells[:, m + 1]) / (xx[m] / (2 * kk[m]) + xx[m + 1] / (2 * kk[m + 1]))
+
+    w = (0.05 - faces[j]) / (faces[j + 1] - faces[j])
+    expected = (1 - w) * face_flux(j) + w * face_flux(j + 1)
+    np.testing.assert_allclose(np.asarray(out["g5"]), expected, rtol=1e-10)
+    with pytest.raises(ValueError, match="SoilColumn"):
+        SurfaceFluxSensor("g", "ground", flux="ground_heat_flux", depth=0.05)
+    with pytest.raises(ValueError, match="only for ground_heat_flux"):
+        SurfaceFluxSensor("h", "ground", flux="sensible_heat_flux", depth=0.05, conduction=col)
+    other = ThermalModel(conduction="semi_infinite")
+    with pytest.raises(ValueError, match="conduction component"):
+        Scene((Surface("ground", other, d, 600.0),), (at5,))

@@ -161,10 +161,14 @@ def _scene(run: Run, drivers: dict[str, Drivers]) -> sc.Scene:
         sc.Surface(s.name, thermal_model(run, s.albedo_model), drivers[s.name], dt)
         for s in run.surfaces
     )
-    return sc.Scene(surfaces, tuple(_sensor_model(sen, albedo[sen.surface]) for sen in run.sensors))
+    models = {s.name: s.model for s in surfaces}
+    sensors = tuple(
+        _sensor_model(sen, albedo[sen.surface], models[sen.surface]) for sen in run.sensors
+    )
+    return sc.Scene(surfaces, sensors)
 
 
-def _sensor_model(sen, albedo_model: str = "constant"):
+def _sensor_model(sen, albedo_model: str = "constant", model=None):
     """The scene's observation model of one log sensor."""
     c = sen.calibration
     common = dict(name=sen.name, surface=sen.surface, gain=c.gain, offset=c.offset)
@@ -180,6 +184,9 @@ def _sensor_model(sen, albedo_model: str = "constant"):
         return sc.LongwaveUpSensor(**common)
     if sen.kind == "reflected_shortwave":
         return sc.ReflectedShortwaveSensor(**common, albedo_model=albedo_model)
+    if sen.kind in sc.FLUX_KINDS and sen.depth > 0:
+        column = model.conduction_component if model is not None else None
+        return sc.SurfaceFluxSensor(**common, flux=sen.kind, depth=sen.depth, conduction=column)
     if sen.kind in sc.FLUX_KINDS:
         return sc.SurfaceFluxSensor(**common, flux=sen.kind)
     kw: dict[str, Any] = {} if sen.band is None else {"band": tuple(sen.band)}

@@ -175,6 +175,7 @@ class Sensor:
     calibration: Calibration
     band: tuple[float, float] | None
     params: Mapping[str, Param]
+    depth: float = 0.0  # ground_heat_flux: the plate's depth below the surface [m]
 
 
 @dataclasses.dataclass(frozen=True)

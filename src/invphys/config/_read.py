@@ -168,7 +168,9 @@ def read_spec(path: str | Path) -> RunSpec:
     surf_tables = _surface_tables(ctx, raw_surfaces)
     sensor_tables = _sensor_tables(ctx, raw_sensors)
     names = tuple(n for n, _ in surf_tables)
-    sensors, videos, rgbs, sensors_s = _read_sensors(ctx, sensor_tables, logs, names)
+    sensors, videos, rgbs, sensors_s = _read_sensors(
+        ctx, sensor_tables, logs, names, model.conduction
+    )
     colour_videos = sensors_s.pop("colour_objects")
     root.done()
     surfaces, from_data, surfaces_s = _read_surfaces(ctx, surf_tables, model, logs)
@@ -946,13 +948,15 @@ def _sensor_tables(ctx: _Ctx, raw_sensors: list) -> list[tuple[str, _Table]]:
     return _named_tables(ctx, raw_sensors, "sensors", REQUIRED, _name_is_identifier)
 
 
-def _read_sensors(ctx: _Ctx, sensor_tables, logs: Mapping[str, LogSpec], surface_names):
+def _read_sensors(
+    ctx: _Ctx, sensor_tables, logs: Mapping[str, LogSpec], surface_names, conduction=None
+):
     """Every ``[[sensors]]`` table: log sensors, video sensors and visible cameras."""
     drafts, videos, rgbs = [], [], []
     settings: dict[str, list] = {
         "log": [], "video": [], "rgb": [], "colour_video": [], "colour_objects": []
     }  # fmt: skip
-    context = {"logs": logs, "surface_names": surface_names}
+    context = {"logs": logs, "surface_names": surface_names, "conduction": conduction}
     for _name, st in sensor_tables:
         kind = st.take("kind", "str", REQUIRED, SENSOR_KINDS)
         if kind == "rgb" and st.has("video"):
@@ -1022,6 +1026,7 @@ def _read_log_sensor(ctx: _Ctx, st: _Table, kind: str, context: Mapping):
         cal,
         _band_si(ctx, st, s.band, s.band_unit),
         MappingProxyType(nparams),
+        float(s.depth),
     )
     sset = {
         **dataclasses.asdict(s),
@@ -1030,6 +1035,8 @@ def _read_log_sensor(ctx: _Ctx, st: _Table, kind: str, context: Mapping):
     }
     if s.band is None:
         del sset["band"], sset["band_unit"]
+    if kind != "ground_heat_flux":
+        del sset["depth"]
     return SensorDraft(sensor, s.unit), sset
 
 

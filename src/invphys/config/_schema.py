@@ -943,6 +943,27 @@ def _band_ordered(t: _Table, values: Mapping, ctx: Mapping) -> None:
         )
 
 
+def _depth_only_for_ground_heat_flux(t: _Table, values: Mapping, ctx: Mapping) -> None:
+    """``depth`` only for ``ground_heat_flux``; a depth > 0 only in a soil column."""
+    if "depth" in t.data and values["kind"] != "ground_heat_flux":
+        raise t.err(
+            "depth",
+            value=t.data["depth"],
+            what="only used by ground_heat_flux sensors",
+            expected='kind = "ground_heat_flux"',
+            found=f'kind = "{values["kind"]}"',
+        )
+    conduction = ctx.get("conduction")
+    if values["depth"] > 0 and conduction is not None and conduction != "soil_column":
+        raise t.err(
+            "depth",
+            value=values["depth"],
+            what="a plate below the surface needs a profile of the ground",
+            expected='[model] conduction = "soil_column" (or depth = 0: G at the surface)',
+            found=f'conduction = "{conduction}"',
+        )
+
+
 def _default_band(values: Mapping, ctx: Mapping) -> Any:
     return REQUIRED if values["kind"] == "band_radiance" else None
 
@@ -1006,12 +1027,22 @@ class SensorSpec:
     calibration: dict | None = key(
         "table", "the `calibration` table below", None, default_doc="none"
     )
+    depth: float = key(
+        "number",
+        "`ground_heat_flux` only: the heat-flux plate's depth below the surface; `0` is G at "
+        "the surface (every conduction model), a depth > 0 the soil column's conduction flux "
+        'there (needs [model] conduction = "soil_column")',
+        0.0,
+        unit="m",
+        check=Check(lambda v: v >= 0, "a depth >= 0 [m]", True),
+    )
 
     __rules__ = (
         _log_known,
         _surface_known,
         _band_only_for_band_radiance,
         _band_ordered,
+        _depth_only_for_ground_heat_flux,
     )
 
 

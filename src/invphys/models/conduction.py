@@ -1464,6 +1464,55 @@ class SoilColumn(AbstractConduction):
         is_top = jnp.arange(dx.shape[0]) < self.top_cells
         return dx, jnp.where(is_top, k1, k2), jnp.where(is_top, c1, c2)
 
+    def flux_at_depth(
+        self, cells: Array, surface_temperature: Array, params: Mapping, depth: float
+    ) -> Array:
+        r"""The conduction flux at ``depth`` below the surface (a heat-flux plate). [W m⁻²]
+
+        Parameters
+        ----------
+        cells
+            Cell temperatures, ``(..., cells)`` (``ThermalResult.slab_temperature``). [K]
+        surface_temperature
+            T_s of the same steps, ``(...)``. [K]
+        params
+            The column's parameters (the grid and the conductivities).
+        depth
+            The plate's depth, ≥ 0 and within the column. [m]
+
+        Returns
+        -------
+        The downward flux at ``depth``, shape ``(...)``; at depth 0 the surface flux G.
+
+        Notes
+        -----
+        The finite-volume fluxes of :func:`slab_step_response` on the cell faces (the
+        surface face 2k₀/Δx₀ (T_s − T₀), the inner faces the series conductance times
+        T_i − T_{i+1}, the bottom face 2k/Δx (T_{N−1} − T_deep)), linearly interpolated
+        in depth between the two faces around ``depth``: inside a cell the storage rate
+        C ∂T/∂t is uniform, so ∂F/∂z is constant there (docs/physics.md §5.7).
+        """
+        dx, k, _ = self.properties(params)
+        faces = jnp.concatenate([jnp.zeros(1), jnp.cumsum(dx)])
+        if not isinstance(depth, (int, float)) or depth < 0:
+            raise ValueError(f"depth must be a number >= 0 [m]; got {depth!r}")
+        total = _concrete(faces[-1])
+        if total is not None and depth > float(total):
+            raise ValueError(
+                f"depth = {depth:g} m is below the soil column's bottom ({float(total):.3g} m)"
+            )
+        ts = jnp.asarray(surface_temperature)[..., None]
+        deep = jnp.broadcast_to(_f(params["deep_temperature"]), ts.shape)
+        temps = jnp.concatenate([ts, cells, deep], axis=-1)
+        # conductances of the faces: surface, inner (series), bottom
+        inner = 1.0 / (dx[:-1] / (2 * k[:-1]) + dx[1:] / (2 * k[1:]))
+        cond = jnp.concatenate([2 * k[:1] / dx[:1], inner, 2 * k[-1:] / dx[-1:]])
+        diff = temps[..., :-1] - temps[..., 1:]
+        flux = jnp.broadcast_to(cond, diff.shape) * diff  # (..., cells + 1), at ``faces``
+        j = jnp.clip(jnp.searchsorted(faces, depth, side="right") - 1, 0, faces.shape[0] - 2)
+        w = (depth - faces[j]) / (faces[j + 1] - faces[j])
+        return (1.0 - w) * flux[..., j] + w * flux[..., j + 1]
+
     def init(self, params, drivers, time_step):
         dx, k, cap = self.properties(params)
         deep = _f(params["deep_temperature"])

@@ -30,6 +30,7 @@ from jaxtyping import Array
 
 from ..constants import STEFAN_BOLTZMANN
 from ..models import radiation as _rad
+from ..models.conduction import SoilColumn
 from ..models.thermal import Drivers, ThermalModel, ThermalResult, surface_albedo
 
 __all__ = [
@@ -245,20 +246,35 @@ class SurfaceFluxSensor(AbstractSensor):
 
     - ``"sensible_heat_flux"``: H = h (T_s − T_a), positive upwards (eddy covariance);
     - ``"latent_heat_flux"``: LE of the model's latent heat (zero when it is off);
-    - ``"ground_heat_flux"``: G, the heat conducted into the ground below the surface
-      (a heat-flux plate at the surface; positive downwards);
+    - ``"ground_heat_flux"``: G, the heat conducted into the ground (positive downwards):
+      at the surface (``depth = 0``), or at a heat-flux plate ``depth`` metres below it,
+      the soil column's conduction flux there (:meth:`SoilColumn.flux_at_depth
+      <invphys.models.conduction.SoilColumn.flux_at_depth>`; ``conduction`` the surface
+      model's component, which :class:`Scene` checks);
     - ``"net_radiation"``: R_n = (1 − a) SW + ε LW↓ − ε σ T_s⁴ (a net radiometer).
 
     Each is the model's own term of the balance (``ThermalResult``), so R_n = H + LE + G
-    (+ storage) holds for the predictions at every step.
+    (+ storage) holds for the predictions at every step (G at the surface).
     """
 
     unit: str = eqx.field(default="W m-2", static=True)
     flux: str = eqx.field(default="sensible_heat_flux", static=True)
+    depth: float = eqx.field(default=0.0, static=True)
+    conduction: SoilColumn | None = eqx.field(default=None, static=True)
 
     def __check_init__(self):
         if self.flux not in FLUX_KINDS:
             raise ValueError(f"flux must be one of {FLUX_KINDS}; got {self.flux!r}")
+        if self.depth < 0 or (self.depth > 0 and self.flux != "ground_heat_flux"):
+            raise ValueError(
+                f"depth = {self.depth!r}: a depth >= 0, and > 0 only for ground_heat_flux"
+            )
+        if self.depth > 0 and not isinstance(self.conduction, SoilColumn):
+            raise ValueError(
+                f"sensor {self.name!r}: G at depth = {self.depth:g} m needs the surface's "
+                f"conduction component, a SoilColumn (conduction='soil_column'; the other "
+                f"conduction models have no profile below the surface); got {self.conduction!r}"
+            )
 
     def predict(self, result: ThermalResult, values, drivers: Drivers):
         """The predicted flux. [W m⁻²]"""
@@ -267,6 +283,11 @@ class SurfaceFluxSensor(AbstractSensor):
             x = result.convection
         elif self.flux == "latent_heat_flux":
             x = result.latent_heat
+        elif self.flux == "ground_heat_flux" and self.depth > 0:
+            assert self.conduction is not None  # __check_init__
+            x = self.conduction.flux_at_depth(
+                result.slab_temperature, result.surface_temperature, values, self.depth
+            )
         elif self.flux == "ground_heat_flux":
             x = result.conduction
         else:
@@ -315,6 +336,15 @@ class Scene(eqx.Module):
                     f"sensor {sen.name!r} sees surface {sen.surface!r}, which is not in the "
                     f"scene (surfaces: {', '.join(names)})"
                 )
+        models = {s.name: s.model for s in self.surfaces}
+        for sen in self.sensors:
+            if isinstance(sen, SurfaceFluxSensor) and sen.depth > 0:
+                own = models[sen.surface].conduction_component
+                if sen.conduction != own:
+                    raise ValueError(
+                        f"sensor {sen.name!r} (G at depth {sen.depth:g} m) needs the conduction "
+                        f"component of surface {sen.surface!r}, {own!r}; got {sen.conduction!r}"
+                    )
 
     @property
     def single(self) -> bool:
