@@ -228,3 +228,134 @@ def test_standard_offset_of_a_southern_zone():
     tz = parse_timezone("Australia/Sydney")  # AEST +10, AEDT +11 in January
     off = _standard_offset(tz, pd.Timestamp("2016-01-15 12:00"))
     assert off.utcoffset(None) == dt.timedelta(hours=10)
+
+
+# --------------------------------------------------------------------------------------------
+# the turbulent and ground fluxes and net radiation, as flux sensors
+# --------------------------------------------------------------------------------------------
+def _fluxnet_day() -> str:
+    """A FLUXNET2015 FULLSET HH day written to the published layout: the consolidated
+    meteorology (VAR_F, VAR_F_QC) and the fluxes' MDS gap filling (H_F_MDS, LE_F_MDS,
+    G_F_MDS with _QC, 0 = measured) and NETRAD; record 5 of H gap-filled (QC 1), record 7
+    of LE missing (-9999)."""
+    head = (
+        "TIMESTAMP_START,TIMESTAMP_END,TA_F,TA_F_QC,SW_IN_F,SW_IN_F_QC,LW_IN_F,LW_IN_F_QC,"
+        "WS_F,WS_F_QC,RH,LW_OUT,H_F_MDS,H_F_MDS_QC,LE_F_MDS,LE_F_MDS_QC,G_F_MDS,G_F_MDS_QC,NETRAD"
+    )
+    rows = [head]
+    t0 = pd.Timestamp("2014-07-01T00:00")
+    for i in range(48):
+        a, b = t0 + pd.Timedelta(minutes=30 * i), t0 + pd.Timedelta(minutes=30 * (i + 1))
+        sw = max(0.0, 800 * np.sin(np.pi * (i - 12) / 24))
+        h, le, g, rn = 0.3 * sw - 20, 0.4 * sw + 5, 0.1 * sw - 15, 0.8 * sw - 60
+        rows.append(
+            f"{a:%Y%m%d%H%M},{b:%Y%m%d%H%M},{15 + 8 * sw / 800:.2f},0,{sw:.1f},0,330,0,2.0,0,"
+            f"60,{400 + 0.1 * sw:.1f},{h:.1f},{1 if i == 5 else 0},"
+            f"{-9999 if i == 7 else round(le, 1)},0,{g:.1f},0,{rn:.1f}"
+        )
+    return "\n".join(rows) + "\n"
+
+
+FLUX_RUN = """
+[site]
+latitude = 46.0
+longitude = 7.0
+timezone = "+01:00"
+[logs.f]
+format = "fluxnet"
+path = "FLX_XX-Xyz_FLUXNET2015_FULLSET_HH_2014-2014_1-4.csv"
+[model]
+conduction = "{conduction}"
+latent_heat = true
+time_step = "30min"
+[[surfaces]]
+material = "grass"
+[surfaces.parameters.albedo]
+[[sensors]]
+name = "lw"
+kind = "longwave_up"
+log = "f"
+column = "LW_OUT"
+[[sensors]]
+name = "h"
+kind = "sensible_heat_flux"
+log = "f"
+column = "H"
+[[sensors]]
+name = "le"
+kind = "latent_heat_flux"
+log = "f"
+column = "latent_heat_flux"
+[[sensors]]
+name = "g"
+kind = "ground_heat_flux"
+log = "f"
+column = "G"
+{depth}
+[[sensors]]
+name = "rn"
+kind = "net_radiation"
+log = "f"
+column = "NETRAD"
+"""
+
+
+def test_fluxnet_fluxes_feed_the_flux_sensors(tmp_path):
+    text = _fluxnet_day()
+    p = write(tmp_path, text, "FLX_XX-Xyz_FLUXNET2015_FULLSET_HH_2014-2014_1-4.csv")
+    cols = {
+        "h": req("H", "sensible_heat_flux"),
+        "le": req("LE", "latent_heat_flux"),
+        "g": req("ground_heat_flux", "ground_heat_flux"),  # an invphys name
+        "rn": req("NETRAD", "net_radiation"),
+    }
+    tab = read_log(p, cols, format="fluxnet", timezone=parse_timezone("+01:00"))
+    csv = pd.read_csv(p, na_values=[-9999])
+    h = csv["H_F_MDS"].where(csv["H_F_MDS_QC"] == 0)  # gap-filled records dropped
+    np.testing.assert_allclose(tab.values["h"], h.to_numpy())
+    assert np.isnan(tab.values["h"][5]) and np.isnan(tab.values["le"][7])
+    np.testing.assert_allclose(tab.values["g"], csv["G_F_MDS"].to_numpy())
+    np.testing.assert_allclose(tab.values["rn"], csv["NETRAD"].to_numpy())
+
+    from invphys.build import build_problem
+    from invphys.scene import SurfaceFluxSensor
+
+    (tmp_path / "run.toml").write_text(FLUX_RUN.format(conduction="semi_infinite", depth=""))
+    run = load_run(tmp_path / "run.toml")
+    problem = build_problem(run)
+    kinds = {s.name: s.flux for s in problem.scene.sensors if isinstance(s, SurfaceFluxSensor)}
+    assert kinds == {
+        "h": "sensible_heat_flux",
+        "le": "latent_heat_flux",
+        "g": "ground_heat_flux",
+        "rn": "net_radiation",
+    }
+    peak = {"h": "H_F_MDS", "le": "LE_F_MDS", "g": "G_F_MDS", "rn": "NETRAD"}
+    for k, column in peak.items():  # every flux on the grid, in the file's W m-2
+        o = run.observations[k]
+        assert o.n_valid > 40
+        assert np.nanmax(o.values) == pytest.approx(csv[column].max(), rel=0.05)
+    values = {k: q.value for k, q in problem.physical_params.items()}
+    out = problem.scene.predict(values)
+    assert all(np.isfinite(np.asarray(out[k])).all() for k in kinds)
+
+
+def test_a_fluxnet_plate_at_depth_needs_the_soil_column(tmp_path):
+    write(tmp_path, _fluxnet_day(), "FLX_XX-Xyz_FLUXNET2015_FULLSET_HH_2014-2014_1-4.csv")
+    path = tmp_path / "run.toml"
+    path.write_text(FLUX_RUN.format(conduction="soil_column", depth="depth = 0.08"))
+    g = next(s for s in load_run(path).sensors if s.name == "g")
+    assert g.depth == 0.08
+    path.write_text(FLUX_RUN.format(conduction="semi_infinite", depth="depth = 0.08"))
+    with pytest.raises(RunFileError, match=r'depth.*conduction = "soil_column"'):
+        load_run(path)
+
+
+def test_ameriflux_flux_columns():
+    h = ["H2O", "H_1_1_1", "H_PI_F_1_1_1", "LE", "G_2_1_1", "G_1_1_1", "G_1_1_1_SD",
+         "GPP_PI_F", "NETRAD_1_1_1"]  # fmt: skip
+    assert resolve_column("ameriflux", "G", h) == ("G_1_1_1", ["G_2_1_1"])
+    assert resolve_column("ameriflux", "sensible_heat_flux", h) == ("H_1_1_1", [])
+    assert resolve_column("ameriflux", "LE", h) == ("LE", [])
+    assert resolve_column("ameriflux", "net_radiation", h) == ("NETRAD_1_1_1", [])
+    assert resolve_column("fluxnet", "G", ["G_F_MDS", "G_F_MDS_QC"]) == ("G_F_MDS", [])

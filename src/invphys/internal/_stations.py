@@ -75,6 +75,10 @@ FLUX_VARIABLES: dict[str, tuple[str, str]] = {
     "LW_OUT": ("longwave_up", "W/m2"),
     "SW_DIF": ("shortwave_diffuse", "W/m2"),
     "T_CANOPY": ("surface_temperature", "degC"),
+    "H": ("sensible_heat_flux", "W/m2"),
+    "LE": ("latent_heat_flux", "W/m2"),
+    "G": ("ground_heat_flux", "W/m2"),
+    "NETRAD": ("net_radiation", "W/m2"),
 }
 
 #: The drivers a flux-network log maps when its ``columns`` are left out, by variable.

@@ -29,10 +29,16 @@ LW_IN        longwave_down               W m⁻²     incoming longwave
 LW_OUT       longwave_up                 W m⁻²     outgoing longwave
 SW_DIF       shortwave_diffuse           W m⁻²     diffuse incoming shortwave
 T_CANOPY     surface_temperature         °C        canopy (surface) temperature, IR thermometer
+H            sensible_heat_flux          W m⁻²     sensible heat flux (eddy covariance), upwards
+LE           latent_heat_flux            W m⁻²     latent heat flux (eddy covariance), upwards
+G            ground_heat_flux            W m⁻²     soil heat flux (plates), into the soil
+NETRAD       net_radiation               W m⁻²     net radiation, downwards
 ===========  ==========================  ========  ======================================
 
-The fluxes and soil variables (``H``, ``LE``, ``G``, ``NETRAD``, ``TS``, ...) have no invphys
-quantity and are not read. ``SW_DIR`` is not mapped: the FP-Standard does not say whether it is
+The fluxes are what the sensors of kinds ``sensible_heat_flux``, ``latent_heat_flux``,
+``ground_heat_flux`` and ``net_radiation`` read (their signs are the model's: H and LE
+positive upwards, G into the ground, R_n downwards). The other soil variables (``TS``,
+``SWC``, ...) have no invphys quantity and are not read. ``SW_DIR`` is not mapped: the FP-Standard does not say whether it is
 direct-normal or direct-horizontal.
 
 Which column a variable name picks (:func:`resolve_column`)
@@ -47,8 +53,10 @@ Which column a variable name picks (:func:`resolve_column`)
       replicate R; a name without qualifier counts as ``_1_1_1``; a layer aggregate
       (``TA_1``) comes after positional columns. When several exist, a warning names the one
       chosen and the others: name one in ``columns`` (or a sensor's ``column``) to choose.
-    * ``fluxnet``: ``VAR_F`` (the consolidated, gap-filled variable) with only its measured
-      records kept (``VAR_F_QC == 0``; filled records become NaN), else ``VAR``.
+    * ``fluxnet``: ``VAR_F`` (the consolidated, gap-filled variable), else ``VAR_F_MDS``
+      (the fluxes' marginal-distribution-sampling gap filling: ``H_F_MDS``, ``LE_F_MDS``,
+      ``G_F_MDS``), each with only its measured records kept (``..._QC == 0``; filled
+      records become NaN), else ``VAR``.
 
     For any column, a ``COLUMN_QC`` column next to it masks every record whose flag is not 0.
 """
@@ -141,7 +149,7 @@ def resolve_column(fmt: str, name: str, header: list[str]) -> tuple[str | None, 
     if variable not in FLUX_VARIABLES:
         return None, []
     if fmt == "fluxnet":
-        found = [c for c in (f"{variable}_F", variable) if c in header]
+        found = [c for c in (f"{variable}_F", f"{variable}_F_MDS", variable) if c in header]
         return (found[0], []) if found else (None, [])
     ranked = sorted((rank, c) for c in header if (rank := _ameriflux_rank(variable, c)) is not None)
     if not ranked:
