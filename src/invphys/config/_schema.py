@@ -994,7 +994,7 @@ class SensorSpec:
         "pyrgeometer looking down: ε σ T_s⁴ + (1 − ε) L↓), `band_radiance` (a camera band), "
         "`reflected_shortwave` (pyranometer looking down), `sensible_heat_flux` and "
         "`latent_heat_flux` (eddy covariance: the model's H and LE, positive upwards), "
-        "`ground_heat_flux` (G into the ground at the surface), `net_radiation` (net "
+        "`ground_heat_flux` (G into the ground, at the surface or at `depth`), `net_radiation` (net "
         "radiometer), `rgb` (a visible camera: own keys below)",
         choices=SENSOR_KINDS,
     )
