@@ -1147,8 +1147,11 @@ class ThermalModel(eqx.Module):
         z = jnp.concatenate([jnp.reshape(ts0, (1,)), jnp.ravel(s0)])
         jac = jax.lax.stop_gradient(jax.jacfwd(one_period)(jax.lax.stop_gradient(z)))
         a = jnp.eye(z.shape[0]) - jac
-        for _ in range(self.spin_up_iterations):
-            z = z + jnp.linalg.solve(a, one_period(z) - z)
+        # a loop, not unrolled: one compiled copy of the period for every Newton step (the
+        # compile time of a fit is most of its cost); the steps are differentiated as before
+        z = jax.lax.fori_loop(
+            0, self.spin_up_iterations, lambda _, z: z + jnp.linalg.solve(a, one_period(z) - z), z
+        )
         return z[0], jnp.reshape(z[1:], shape)
 
 
