@@ -261,21 +261,8 @@ def _model_grid(spec: RunSpec, tables: Mapping[str, LogTable]) -> pd.DatetimeInd
     start = start if m.start is None else max(start, m.start)
     end = end if m.end is None else min(end, m.end)
     if m.spin_up == "previous_day":
-        # the fitted window starts at [model] start (else a day after the logs' start) on
-        # the grid; the grid itself a day earlier, for the spin-up
-        window = model_grid(start if m.start is not None else first + SPIN_UP_DAY, end, m.time_step)
-        if len(window) and window[0] - SPIN_UP_DAY < first:
-            raise RunFileError(
-                "fewer than 24 h of drivers precede the fitted window",
-                file=spec.ctx.label,
-                key='[model] spin_up = "previous_day"',
-                expected=f"logs that begin by {(window[0] - SPIN_UP_DAY).isoformat()} (24 h "
-                f"before the fitted window's first step, {window[0].isoformat()}), or an "
-                "earlier [model] start",
-                found=f"the logs overlap from {first.isoformat()}: "
-                f"{(window[0] - first) / pd.Timedelta('1h'):.1f} h before the window",
-            )
-        start = window[0] - SPIN_UP_DAY if len(window) else start
+        window_start = start if m.start is not None else cast(pd.Timestamp, first + DAY)
+        start = _spin_up_start(spec, first, window_start, end)
     grid = model_grid(start, end, m.time_step)
     if len(grid) - _spin_up_steps(spec, tables, grid) < 3:
         found = "; ".join(f"{n}: {a.isoformat()} to {b.isoformat()}" for n, (a, b) in spans.items())
@@ -290,14 +277,37 @@ def _model_grid(spec: RunSpec, tables: Mapping[str, LogTable]) -> pd.DatetimeInd
 
 
 #: The spin-up of ``spin_up = "previous_day"``: the day before the fitted window.
-SPIN_UP_DAY = pd.Timedelta("1D")
+DAY = pd.Timedelta(days=1)
+
+
+def _spin_up_start(
+    spec: RunSpec, first: pd.Timestamp, start: pd.Timestamp, end: pd.Timestamp
+) -> pd.Timestamp:
+    """The grid's first time with ``spin_up = "previous_day"``: a day before the fitted
+    window's first step (``start`` on the grid); an error when the logs begin later."""
+    window = model_grid(start, end, spec.model.time_step)
+    if not len(window):
+        return start  # too short a window: the caller's check reports it
+    w0 = cast(pd.Timestamp, window[0])
+    if w0 - DAY < first:
+        raise RunFileError(
+            "fewer than 24 h of drivers precede the fitted window",
+            file=spec.ctx.label,
+            key='[model] spin_up = "previous_day"',
+            expected=f"logs that begin by {(w0 - DAY).isoformat()} (24 h before the fitted "
+            f"window's first step, {w0.isoformat()}), or an earlier [model] start",
+            found=f"the logs overlap from {first.isoformat()}: "
+            f"{(w0 - first).total_seconds() / 3600:.1f} h before the window",
+        )
+    return cast(pd.Timestamp, w0 - DAY)
 
 
 def _spin_up_steps(spec: RunSpec, tables, grid: pd.DatetimeIndex) -> int:
     """The grid's leading spin-up steps: a day with ``spin_up = "previous_day"``, else 0."""
     if spec.model.spin_up != "previous_day":
         return 0
-    if SPIN_UP_DAY % pd.Timedelta(spec.model.time_step):
+    step_s = pd.Timedelta(spec.model.time_step).total_seconds()
+    if DAY.total_seconds() % step_s:
         raise RunFileError(
             "the spin-up day is not a whole number of model steps",
             file=spec.ctx.label,
@@ -305,7 +315,7 @@ def _spin_up_steps(spec: RunSpec, tables, grid: pd.DatetimeIndex) -> int:
             expected='a time step that divides 24 h, with spin_up = "previous_day"',
             found=f"{pd.Timedelta(spec.model.time_step)}",
         )
-    return min(int(round(SPIN_UP_DAY / pd.Timedelta(spec.model.time_step))), len(grid))
+    return min(int(round(DAY.total_seconds() / step_s)), len(grid))
 
 
 def _check_spin_up_drivers(spec: RunSpec, grid, n_spin: int, segments) -> None:

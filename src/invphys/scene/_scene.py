@@ -284,7 +284,7 @@ class SurfaceFluxSensor(AbstractSensor):
         elif self.flux == "latent_heat_flux":
             x = result.latent_heat
         elif self.flux == "ground_heat_flux" and self.depth > 0:
-            assert self.conduction is not None  # __check_init__
+            assert self.conduction is not None and result.slab_temperature is not None
             x = self.conduction.flux_at_depth(
                 result.slab_temperature, result.surface_temperature, values, self.depth
             )
