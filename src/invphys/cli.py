@@ -38,7 +38,7 @@ def _enable_x64() -> None:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
-    return run_demo(out=args.out, quiet=args.quiet, seed=args.seed)
+    return run_demo(out=args.out, quiet=args.quiet, seed=args.seed, all_variants=args.all_variants)
 
 
 def _load(path):
@@ -287,6 +287,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="invphys-demo", help="output folder (default: %(default)s)")
     demo.add_argument("--seed", type=_seed, default=0, help="random seed (default: %(default)s)")
     demo.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    demo.add_argument(
+        "--all-variants",
+        action="store_true",
+        help="add the soil-column structure (soil column, cyclic spin-up, zenith albedo, "
+        "pyrgeometer offset) to the variants table: two more fits, several minutes",
+    )
     demo.set_defaults(func=_cmd_demo)
 
     fit = sub.add_parser(

@@ -47,8 +47,23 @@ def measured_albedo(df=None, threshold: float = 200.0) -> tuple[float, int]:
     return float(np.median(up[m] / down[m])), int(np.count_nonzero(m))
 
 
-def _variant_runs(run):
-    """Model variants fitted for comparison (least squares only)."""
+#: The structure ``invphys demo --all-variants`` adds: the soil column, cyclic spin-up,
+#: zenith albedo and a fitted pyrgeometer offset (docs/validation.md).
+SOIL_RUN = "io/data/demo/alamosa_soil.toml"
+
+
+def _soil_variants() -> list:
+    """The soil-column structure, AR(1) and white (slow: about a minute a fit)."""
+    from .build import load_run
+
+    soil = load_run(Path(str(resources.files("invphys").joinpath(SOIL_RUN))))
+    label = "soil column, cyclic spin-up, zenith albedo, pyrgeometer offset, flat plate × scale"
+    return [(label, soil, "ar1"), (label + ", WHITE noise", soil, "white")]
+
+
+def _variant_runs(run, all_variants: bool = False):
+    """Model variants fitted for comparison (least squares only); ``all_variants`` adds
+    the soil-column structure (:func:`_soil_variants`)."""
     from .fit import Param
 
     srf = run.surfaces[0]
@@ -78,7 +93,7 @@ def _variant_runs(run):
     )
     # 3. the same model with a white-noise likelihood (what a naive fit does)
     out.append(("interior node, flat plate × scale, WHITE noise", run, "white"))
-    return out
+    return out + (_soil_variants() if all_variants else [])
 
 
 def _ls_summary(problem, pf, noise: str) -> dict:
@@ -195,8 +210,15 @@ def _demo_sections(fitted: dict, fit, variant_stats: list, t0: float) -> dict:
     return result
 
 
-def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int = 0) -> int:
-    """Run the demo and write its result folder to ``out``; returns the exit status."""
+def run_demo(
+    out: str | Path = "invphys-demo",
+    *,
+    quiet: bool = False,
+    seed: int = 0,
+    all_variants: bool = False,
+) -> int:
+    """Run the demo and write its result folder to ``out``; returns the exit status.
+    ``all_variants`` adds the soil-column structure to the variants table (slower)."""
     from .build import build_problem, load_run
     from .fit._problem import fit_problem
     from .workflow import fit_run
@@ -212,7 +234,7 @@ def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int
     # variants first (least squares), then the main fit with the posterior
     variant_stats = []
     structural = {}  # every variant: conduction, convection and the noise model
-    for label, vrun, noise in _variant_runs(run):
+    for label, vrun, noise in _variant_runs(run, all_variants):
         prob = build_problem(vrun)
         if noise == "white":
             prob = type(prob)(
