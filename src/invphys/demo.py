@@ -63,14 +63,29 @@ def measured_albedo(df=None, threshold: float = 200.0) -> tuple[float, int]:
     return float(np.median(up[m] / down[m])), int(np.count_nonzero(m))
 
 
+#: The structure ``invphys demo --all-variants`` adds: the soil column, cyclic spin-up,
+#: zenith albedo and a fitted pyrgeometer offset (docs/validation.md).
+SOIL_RUN = "io/data/demo/alamosa_soil.toml"
+
+
+def _soil_variants() -> list:
+    """The soil-column structure, AR(1) and white (slow: about a minute a fit)."""
+    from .build import load_run
+
+    soil = load_run(Path(str(resources.files("invphys").joinpath(SOIL_RUN))))
+    label = "soil column, cyclic spin-up, zenith albedo, pyrgeometer offset, flat plate × scale"
+    return [(label, soil, "ar1"), (label + ", WHITE noise", soil, "white")]
+
+
 #: The label of the AR(1) variant (the former headline) in the variants table.
 AR1_LABEL = "interior node (R, C), flat plate × scale, AR(1) errors, no process noise"
 
 
-def _variant_runs(run):
+def _variant_runs(run, all_variants: bool = False):
     """The model variants fitted for comparison (least squares only), in one list:
     ``(label, run, noise)`` with ``noise`` ``"ar1"`` or ``"white"``. ``run`` is the demo's
-    AR(1) run file (:data:`DEMO_RUN`); append a structure here to add a row."""
+    AR(1) run file (:data:`DEMO_RUN`); append a structure here to add a row. ``all_variants`` adds the soil-column
+    structure (:func:`_soil_variants`)."""
     from .fit import Param
 
     srf = run.surfaces[0]
@@ -100,7 +115,7 @@ def _variant_runs(run):
     )
     # the same model with a white-noise likelihood and no process noise (a naive fit)
     out.append(("interior node, flat plate × scale, WHITE noise, no process noise", run, "white"))
-    return out
+    return out + (_soil_variants() if all_variants else [])
 
 
 def _ls_summary(problem, pf, noise: str) -> dict:
@@ -253,7 +268,7 @@ def _demo_sections(fitted: dict, fit, variant_stats: list, t0: float) -> dict:
     return result
 
 
-def _fit_variants(run, quiet: bool) -> tuple[list, dict]:
+def _fit_variants(run, quiet: bool, all_variants: bool = False) -> tuple[list, dict]:
     """Every :func:`_variant_runs` structure by least squares: the table's statistics and
     each one's physical best fit (the ``structural`` verdict's variants)."""
     from .build import build_problem
@@ -261,7 +276,7 @@ def _fit_variants(run, quiet: bool) -> tuple[list, dict]:
 
     variant_stats = []
     structural = {}
-    for label, vrun, noise in _variant_runs(run):
+    for label, vrun, noise in _variant_runs(run, all_variants):
         t = time.perf_counter()
         prob = build_problem(vrun)
         if noise == "white":
@@ -280,8 +295,15 @@ def _fit_variants(run, quiet: bool) -> tuple[list, dict]:
     return variant_stats, structural
 
 
-def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int = 0) -> int:
-    """Run the demo and write its result folder to ``out``; returns the exit status."""
+def run_demo(
+    out: str | Path = "invphys-demo",
+    *,
+    quiet: bool = False,
+    seed: int = 0,
+    all_variants: bool = False,
+) -> int:
+    """Run the demo and write its result folder to ``out``; returns the exit status.
+    ``all_variants`` adds the soil-column structure to the variants table (slower)."""
     from .build import load_run
     from .workflow import fit_run
 
@@ -295,7 +317,7 @@ def run_demo(out: str | Path = "invphys-demo", *, quiet: bool = False, seed: int
             "with the state-space model (Kalman filter)"
         )
     # variants first (least squares), then the headline with the posterior
-    variant_stats, structural = _fit_variants(load_run(_demo_path()), quiet)
+    variant_stats, structural = _fit_variants(load_run(_demo_path()), quiet, all_variants)
     outcome = fit_run(
         run,
         out,

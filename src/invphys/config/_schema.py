@@ -639,9 +639,11 @@ class ModelSpec:
     )
     spin_up: str = key(
         "str",
-        "the initial state: `none` (from the parameters) or `cyclic` (the periodic state of the "
-        "first day's drivers repeated, docs/physics.md §5.8; needs a day of data). Only with "
-        "`soil_column`",
+        "the initial state: `none` (from the parameters), `cyclic` (the periodic state of the "
+        "first day's drivers repeated, docs/physics.md §5.8; needs a day of data) or "
+        "`previous_day` (spun up over the 24 h of drivers before the fitted window, which "
+        "begins at `start`, else a day after the logs begin: the periodic state of that day; "
+        "its rows drive the model and are not fitted). Only with `soil_column`",
         "none",
         choices=SPIN_UP_MODES,
     )
@@ -941,6 +943,27 @@ def _band_ordered(t: _Table, values: Mapping, ctx: Mapping) -> None:
         )
 
 
+def _depth_only_for_ground_heat_flux(t: _Table, values: Mapping, ctx: Mapping) -> None:
+    """``depth`` only for ``ground_heat_flux``; a depth > 0 only in a soil column."""
+    if "depth" in t.data and values["kind"] != "ground_heat_flux":
+        raise t.err(
+            "depth",
+            value=t.data["depth"],
+            what="only used by ground_heat_flux sensors",
+            expected='kind = "ground_heat_flux"',
+            found=f'kind = "{values["kind"]}"',
+        )
+    conduction = ctx.get("conduction")
+    if values["depth"] > 0 and conduction is not None and conduction != "soil_column":
+        raise t.err(
+            "depth",
+            value=values["depth"],
+            what="a plate below the surface needs a profile of the ground",
+            expected='[model] conduction = "soil_column" (or depth = 0: G at the surface)',
+            found=f'conduction = "{conduction}"',
+        )
+
+
 def _default_band(values: Mapping, ctx: Mapping) -> Any:
     return REQUIRED if values["kind"] == "band_radiance" else None
 
@@ -971,7 +994,7 @@ class SensorSpec:
         "pyrgeometer looking down: ε σ T_s⁴ + (1 − ε) L↓), `band_radiance` (a camera band), "
         "`reflected_shortwave` (pyranometer looking down), `sensible_heat_flux` and "
         "`latent_heat_flux` (eddy covariance: the model's H and LE, positive upwards), "
-        "`ground_heat_flux` (G into the ground at the surface), `net_radiation` (net "
+        "`ground_heat_flux` (G into the ground, at the surface or at `depth`), `net_radiation` (net "
         "radiometer), `rgb` (a visible camera: own keys below)",
         choices=SENSOR_KINDS,
     )
@@ -1004,12 +1027,22 @@ class SensorSpec:
     calibration: dict | None = key(
         "table", "the `calibration` table below", None, default_doc="none"
     )
+    depth: float = key(
+        "number",
+        "`ground_heat_flux` only: the heat-flux plate's depth below the surface; `0` is G at "
+        "the surface (every conduction model), a depth > 0 the soil column's conduction flux "
+        'there (needs [model] conduction = "soil_column")',
+        0.0,
+        unit="m",
+        check=Check(lambda v: v >= 0, "a depth >= 0 [m]", True),
+    )
 
     __rules__ = (
         _log_known,
         _surface_known,
         _band_only_for_band_radiance,
         _band_ordered,
+        _depth_only_for_ground_heat_flux,
     )
 
 
