@@ -35,6 +35,52 @@ def _enable_x64() -> None:
     jax.config.update("jax_enable_x64", True)
 
 
+#: The environment variable that limits the CPU devices (cores) the command uses.
+THREADS_ENV = "INVPHYS_THREADS"
+
+
+def _threads(text: str) -> int:
+    """``--threads`` / ``INVPHYS_THREADS``: a positive integer."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer; found {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer; found {v}")
+    return v
+
+
+def host_devices(threads: int | None = None) -> int | None:
+    """Before JAX starts its CPU backend: one CPU device per usable core, so that the batched
+    fits (pixels, problems) split their lanes over every core (invphys.fit's module
+    docstring). ``threads`` (``--threads``), else ``INVPHYS_THREADS``, else the cores this
+    process may run on (``os.sched_getaffinity``). Left alone when ``XLA_FLAGS`` names a
+    device count already. The setting is JAX's ``jax_num_cpu_devices`` of this process only
+    (Dask workers of ``--tiles`` / ``batch`` keep one device each). Returns the device count
+    set, or None when none was."""
+    import os
+
+    if "xla_force_host_platform_device_count" in os.environ.get("XLA_FLAGS", ""):
+        return None
+    if os.environ.get("JAX_NUM_CPU_DEVICES"):
+        return None
+    if threads is None and os.environ.get(THREADS_ENV):
+        try:
+            threads = _threads(os.environ[THREADS_ENV])
+        except argparse.ArgumentTypeError as e:
+            raise UsageError(f"{THREADS_ENV}: {e}") from None
+    if threads is None:
+        threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+        threads = threads or os.cpu_count() or 1
+    import jax
+
+    try:
+        jax.config.update("jax_num_cpu_devices", int(threads))
+    except RuntimeError:  # JAX already started (main() called from a running program)
+        return None
+    return int(threads)
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -287,6 +333,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="invphys-demo", help="output folder (default: %(default)s)")
     demo.add_argument("--seed", type=_seed, default=0, help="random seed (default: %(default)s)")
     demo.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    demo.add_argument(
+        "--threads",
+        type=_threads,
+        default=None,
+        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
+    )
     demo.set_defaults(func=_cmd_demo)
 
     fit = sub.add_parser(
@@ -308,6 +360,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="start a new chain.h5 instead of continuing the one in the result folder "
         "(needed when it belongs to another run: other settings, input files or code)",
+    )
+    fit.add_argument(
+        "--threads",
+        type=_threads,
+        default=None,
+        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
     )
     fit.set_defaults(func=_cmd_fit)
 
@@ -402,6 +460,12 @@ def build_parser() -> argparse.ArgumentParser:
     fpx.add_argument("--workers", type=int, help="local Dask workers for --tiles")
     fpx.add_argument("--scheduler", help="a running dask scheduler's address for --tiles")
     fpx.add_argument("--quiet", action="store_true", help="print nothing on success")
+    fpx.add_argument(
+        "--threads",
+        type=_threads,
+        default=None,
+        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
+    )
     fpx.set_defaults(func=_cmd_fit_pixels)
 
     _add_body_colour(sub)
@@ -427,8 +491,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    _enable_x64()
     try:
+        if argv is None:  # run as the command (not main([...]) from a running program)
+            host_devices(getattr(args, "threads", None))
+        _enable_x64()
         return int(args.func(args) or 0)
     except UsageError as e:
         print(f"invphys: error: {e}", file=sys.stderr)

@@ -42,6 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..internal import require_x64
+from ._devices import lane_mesh, over_devices, padded
 from ._least_squares import call_residuals, check_args, check_params
 from ._losses import check_loss
 from ._params import Param, ParamSpace
@@ -144,6 +145,13 @@ class _Config:
     rcond: float
     #: LM steps a problem may take in all (the rounds' budget). [1]
     step_cap: int = 2**31 - 1
+    #: The local devices the lanes are split over (``None``: one device, no split).
+    mesh: Any = None
+
+    @property
+    def lanes_multiple(self) -> int:
+        """Every batch's lane count is a multiple of this (the mesh size)."""
+        return 1 if self.mesh is None else int(self.mesh.size)
 
     @property
     def space(self) -> ParamSpace:
@@ -203,6 +211,37 @@ def _live(cfg, s):
     return (s["code"] == _RUNNING) & (s["steps"] < cfg.step_cap)
 
 
+#: Up to this many free parameters the damped normal equations are solved by an unrolled
+#: Cholesky in plain JAX operations; above it by LAPACK (whose batched kernels, run from
+#: several devices at once, can deadlock XLA:CPU's thread pool: then the lanes stay on one
+#: device, see :func:`_has_lapack`).
+_UNROLLED_CHOLESKY = 8
+
+
+def _spd_solve(a, b):
+    """``a⁻¹ b`` for one symmetric positive definite ``(p, p)`` matrix by Cholesky
+    (NaN where ``a`` is not positive definite, as LAPACK's)."""
+    p = a.shape[0]
+    if p > _UNROLLED_CHOLESKY:
+        return jax.scipy.linalg.cho_solve((jnp.linalg.cholesky(a), True), b)
+    low: dict[tuple[int, int], Any] = {}
+    for j in range(p):
+        ljj = jnp.sqrt(a[j, j] - sum((low[j, k] ** 2 for k in range(j)), jnp.zeros_like(b[0])))
+        low[j, j] = ljj
+        for i in range(j + 1, p):
+            acc = sum((low[i, k] * low[j, k] for k in range(j)), jnp.zeros_like(b[0]))
+            low[i, j] = (a[i, j] - acc) / ljj
+    y: list[Any] = []
+    for i in range(p):
+        acc = sum((low[i, k] * y[k] for k in range(i)), jnp.zeros_like(b[0]))
+        y.append((b[i] - acc) / low[i, i])
+    x: list[Any] = [None] * p
+    for i in reversed(range(p)):
+        acc = sum((low[k, i] * x[k] for k in range(i + 1, p)), jnp.zeros_like(b[0]))
+        x[i] = (y[i] - acc) / low[i, i]
+    return jnp.stack(x)
+
+
 def _lane_step(cfg, s, fixed_vec, mask, w, *args):
     """One Levenberg–Marquardt step of one problem (a lane that is not live is unchanged)."""
     space = cfg.space
@@ -217,8 +256,7 @@ def _lane_step(cfg, s, fixed_vec, mask, w, *args):
     # gradient test (scaled cosine, MINPACK's gtol)
     gnorm = jnp.max(jnp.abs(g_s)) / jnp.sqrt(jnp.maximum(2.0 * c, 1e-300))
     conv_g = (gnorm <= cfg.gtol) | (c <= cfg.atol)
-    chol = jnp.linalg.cholesky(a_s + s["lam"] * eye)
-    delta_s = -jax.scipy.linalg.cho_solve((chol, True), g_s)
+    delta_s = -_spd_solve(a_s + s["lam"] * eye, g_s)
     delta = delta_s / dd
     pred = -(s["g"] @ delta + 0.5 * delta @ (s["a"] @ delta))
     z_t = s["z"] + delta
@@ -285,7 +323,9 @@ def _lane_round(cfg, state, fixed_vec, mask, w, *args):
 
 
 def _lane_final(cfg, z, fixed_vec, mask, w, n_valid, *args):
-    """Covariance in constrained units and statistics for one problem."""
+    """The statistics of one problem and its Jacobian in constrained units, weighted and
+    column-equilibrated (``js``, the column norms ``dcol``, the zero columns ``zero``):
+    :func:`_lane_cov` takes its covariance (apart: the SVD is a LAPACK call)."""
     space = cfg.space
     values = values_z(space, z, fixed_vec)
     x = jnp.stack([values[n] for n in space.free])
@@ -314,27 +354,70 @@ def _lane_final(cfg, z, fixed_vec, mask, w, n_valid, *args):
     zero = ~(col > 0)
     dcol = jnp.where(zero, 1.0, col)
     js = jw / dcol[None, :]
+    rmse = jnp.sqrt(jnp.sum(r_raw * r_raw) / jnp.maximum(n_valid, 1))
+    redchi = jnp.where(dof > 0, chi2 / jnp.maximum(dof, 1), jnp.nan)
+    return dict(x=x, js=js, dcol=dcol, zero=zero, chi2=chi2, redchi=redchi, rmse=rmse)
+
+
+def _lane_cov(rcond, js, dcol, zero):
+    """Covariance in constrained units of one problem (SVD of its equilibrated Jacobian)
+    and its singular directions."""
     _, sv, vt = jnp.linalg.svd(js, full_matrices=False)
-    keep = sv > cfg.rcond * sv[0]
+    keep = sv > rcond * sv[0]
     inv = jnp.where(keep, 1.0 / jnp.where(keep, sv, 1.0) ** 2, 0.0)
     cov = (vt.T * inv[None, :]) @ vt / (dcol[:, None] * dcol[None, :])
     singular = zero | jnp.any(jnp.where(keep[:, None], 0.0, jnp.abs(vt)) > 0.05, axis=0)
-    rmse = jnp.sqrt(jnp.sum(r_raw * r_raw) / jnp.maximum(n_valid, 1))
-    redchi = jnp.where(dof > 0, chi2 / jnp.maximum(dof, 1), jnp.nan)
-    return dict(x=x, cov=cov, singular=singular, chi2=chi2, redchi=redchi, rmse=rmse)
+    return cov, singular
+
+
+@partial(jax.jit, static_argnums=0)
+def _cov_batch(rcond, js, dcol, zero):
+    """:func:`_lane_cov` over a batch, on one device (never split: a batched LAPACK kernel
+    run from several devices at once can deadlock XLA:CPU's thread pool)."""
+    return jax.vmap(partial(_lane_cov, rcond))(js, dcol, zero)
+
+
+def _lane_flags(cfg: _Config, n_lead: int) -> tuple[bool, ...]:
+    """Which of ``(*lead, *args)`` carry the lane axis: the ``n_lead`` leading arrays do."""
+    return (True,) * n_lead + tuple(ax == 0 for ax in cfg.in_axes)
+
+
+_LAPACK_SEEN: dict = {}
+
+
+def _has_lapack(cfg: _Config, z0, fixed, args_j) -> bool:
+    """Whether one lane's residual (or its LM step) calls a LAPACK kernel (cached per
+    configuration). XLA:CPU runs a batched LAPACK kernel's batch on its intra-op thread
+    pool and waits for it from a thread of the same pool: run from several devices at once
+    it can deadlock, so such lanes are not split over devices."""
+    key = cfg
+    if key not in _LAPACK_SEEN:
+        one = dataclasses.replace(cfg, mesh=None)
+        sel = np.zeros(1, dtype=int)
+        text = _initial_batch.lower(
+            one, jnp.asarray(z0[sel]), jnp.asarray(fixed[sel]), _take_args(args_j, cfg.in_axes, sel)
+        ).as_text()
+        _LAPACK_SEEN[key] = "lapack" in text or cfg.space.n_free > _UNROLLED_CHOLESKY
+    return _LAPACK_SEEN[key]
 
 
 @partial(jax.jit, static_argnums=0)
 def _initial_batch(cfg, z, fixed, args):
-    def lane(zz, fx, *a):
-        return initial_residual(cfg.rows, zz, fx, a)
+    def run(zz, fx, *a):
+        def lane(z1, f1, *a1):
+            return initial_residual(cfg.rows, z1, f1, a1)
 
-    return jax.vmap(lane, in_axes=(0, 0, *cfg.in_axes))(z, fixed, *args)
+        return jax.vmap(lane, in_axes=(0, 0, *cfg.in_axes))(zz, fx, *a)
+
+    return over_devices(run, _lane_flags(cfg, 2), cfg.mesh)(z, fixed, *args)
 
 
 @partial(jax.jit, static_argnums=0)
 def _init_batch(cfg, z, fixed, mask, w, args):
-    return jax.vmap(partial(_lane_init, cfg), in_axes=_axes(cfg))(z, fixed, mask, w, *args)
+    def run(*a):
+        return jax.vmap(partial(_lane_init, cfg), in_axes=_axes(cfg))(*a)
+
+    return over_devices(run, _lane_flags(cfg, 4), cfg.mesh)(z, fixed, mask, w, *args)
 
 
 @partial(jax.jit, static_argnums=0)
@@ -343,28 +426,35 @@ def _round_batch(cfg, state, fixed, mask, w, args):
     no live lane, or, in a batch of at least ``_SPLIT_BATCH`` lanes and after its first
     step, at most a quarter of the lanes live: the host then gathers those into a smaller
     batch instead of stepping finished lanes (below that size a step costs about the same
-    whatever the lane count, and fewer batch shapes are compiled)."""
+    whatever the lane count, and fewer batch shapes are compiled). With several devices
+    (``mesh``) each runs this loop on its own block of lanes, the test on its block."""
     step = jax.vmap(partial(_lane_step, cfg), in_axes=(0, *_axes(cfg)[1:]))
-    n = state["code"].shape[0]
 
-    def cond(c):
-        k, s = c
-        left = jnp.sum(_live(cfg, s))
-        split = (n >= _SPLIT_BATCH) & (k > 0) & (4 * left <= n)
-        return (k < cfg.steps_per_round) & (left > 0) & ~split
+    def run(st, fx, mk, ww, *a):
+        n = st["code"].shape[0]
 
-    def body(c):
-        return c[0] + 1, step(c[1], fixed, mask, w, *args)
+        def cond(c):
+            k, s = c
+            left = jnp.sum(_live(cfg, s))
+            split = (n >= _SPLIT_BATCH) & (k > 0) & (4 * left <= n)
+            return (k < cfg.steps_per_round) & (left > 0) & ~split
 
-    return jax.lax.while_loop(cond, body, (0, state))[1]
+        def body(c):
+            return c[0] + 1, step(c[1], fx, mk, ww, *a)
+
+        return jax.lax.while_loop(cond, body, (0, st))[1]
+
+    return over_devices(run, _lane_flags(cfg, 4), cfg.mesh)(state, fixed, mask, w, *args)
 
 
 @partial(jax.jit, static_argnums=0)
 def _final_batch(cfg, z, fixed, mask, w, n_valid, args):
     ax = _axes(cfg)
-    return jax.vmap(partial(_lane_final, cfg), in_axes=(*ax[:4], 0, *ax[4:]))(
-        z, fixed, mask, w, n_valid, *args
-    )
+
+    def run(*a):
+        return jax.vmap(partial(_lane_final, cfg), in_axes=(*ax[:4], 0, *ax[4:]))(*a)
+
+    return over_devices(run, _lane_flags(cfg, 5), cfg.mesh)(z, fixed, mask, w, n_valid, *args)
 
 
 def _take(tree, idx):
@@ -377,8 +467,15 @@ def _take_args(args, in_axes, idx):
     )
 
 
-def _bucket(n: int, cap: int) -> int:
-    return min(cap, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
+def _bucket(n: int, cap: int, k: int = 1) -> int:
+    """The batch size for ``n`` lanes: a power of two (at most ``cap``, a multiple of ``k``)
+    rounded up to a multiple of ``k``, the device count."""
+    return padded(min(cap, 1 << max(0, math.ceil(math.log2(max(n, 1))))), k)
+
+
+def _pad_to(idx: np.ndarray, k: int) -> np.ndarray:
+    """``idx`` padded with copies of its first entry to a multiple of ``k`` entries."""
+    return np.concatenate([idx, np.full(padded(idx.size, k) - idx.size, idx[0])])
 
 
 def least_squares_batch(
@@ -491,7 +588,10 @@ def least_squares_batch(
         gtol=float(gtol),
         rcond=float(rcond),
         step_cap=math.ceil(max_steps / steps_per_round) * int(steps_per_round),
+        mesh=lane_mesh(),
     )
+    if cfg.mesh is not None and _has_lapack(cfg, z0, fixed, args_j):
+        cfg = dataclasses.replace(cfg, mesh=None)
     r0 = _initial_residuals(cfg, space, z0, fixed, args_j, where)
     m = r0.shape[1]
     mask, status, n_valid = _masks_and_status(r0, args, in_axes, nan_policy, space.n_free, where)
@@ -506,16 +606,20 @@ def least_squares_batch(
     status[fit_idx] = _fitted_status(end["code"][fit_idx], end["finite"][fit_idx])
 
     # covariance and statistics (all problems at once; unfitted ones are discarded)
+    sel = _pad_to(np.arange(bsz), cfg.lanes_multiple)
     fin = _final_batch(
         cfg,
-        jnp.asarray(end["z"]),
-        fixed_j,
-        mask_j,
-        w,
-        jnp.asarray(n_valid),
-        args_j,
+        jnp.asarray(end["z"][sel]),
+        fixed_j[sel],
+        mask_j[sel],
+        None if w is None else w[sel],
+        jnp.asarray(n_valid[sel]),
+        _take_args(args_j, cfg.in_axes, sel),
     )
-    fin = jax.device_get(fin)
+    fin = jax.tree_util.tree_map(lambda a: np.asarray(a)[:bsz], jax.device_get(fin))
+    fin["cov"], fin["singular"] = jax.device_get(
+        _cov_batch(cfg.rcond, fin.pop("js"), fin.pop("dcol"), fin.pop("zero"))
+    )
     return _result(space, fin, fixed, status, n_valid, end["steps"], weighted, n_rounds)
 
 
@@ -591,13 +695,19 @@ def _starts(params, space: ParamSpace, bsz: int) -> tuple[np.ndarray, np.ndarray
 def _initial_residuals(cfg: _Config, space, z0, fixed, args_j, where) -> np.ndarray:
     """The ``(B, m)`` residuals of every problem at its start (one vmapped, cached
     evaluation), checked to be one non-empty 1-D array per problem."""
+    sel = _pad_to(np.arange(z0.shape[0]), cfg.lanes_multiple)
     r0 = np.asarray(
         call_residuals(
-            lambda: _initial_batch(cfg, jnp.asarray(z0), jnp.asarray(fixed), args_j),
+            lambda: _initial_batch(
+                cfg,
+                jnp.asarray(z0[sel]),
+                jnp.asarray(fixed[sel]),
+                _take_args(args_j, cfg.in_axes, sel),
+            ),
             space,
             where,
         )
-    )
+    )[: z0.shape[0]]
     if r0.ndim != 2:
         raise ValueError(
             f"{where}: residuals must return a 1-D array per problem; got shape "
@@ -677,7 +787,7 @@ def _solve(cfg, z0, fixed_j, mask_j, w, args_j, fit_idx, chunk_size, max_steps, 
     max_rounds = math.ceil(max_steps / steps_per_round)
     for c0 in range(0, fit_idx.size, cap):
         chunk = fit_idx[c0 : c0 + cap]
-        size = chunk.size if chunk_size is None else cap
+        size = padded(chunk.size if chunk_size is None else cap, cfg.lanes_multiple)
         sel = np.concatenate([chunk, np.full(size - chunk.size, chunk[0])])
         state = _init_batch(
             cfg,
@@ -707,7 +817,7 @@ def _run_rounds(cfg, state, chunk, size, max_rounds, fixed_j, mask_j, w, args_j)
         if running.size == 0:
             break
         n_rounds += 1
-        bsel = _bucket(running.size, size)
+        bsel = _bucket(running.size, size, cfg.lanes_multiple)
         pos = np.concatenate([running, np.full(bsel - running.size, running[0])])
         gsel = chunk[pos]
         sub = _take(state, pos)

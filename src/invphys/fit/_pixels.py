@@ -26,6 +26,7 @@ from jaxtyping import Bool, Float
 
 from ..models.thermal import Drivers, ThermalModel
 from ._batch import BatchStatus, least_squares_batch
+from ._devices import n_devices
 from ._params import Param
 
 __all__ = ["PixelMaps", "PixelStatus", "fit_pixels"]
@@ -226,10 +227,11 @@ def _check_call(drivers, observation, time_step, sensor, dtype, chunk_size):
     time_step = float(time_step)
     if not time_step > 0:
         raise ValueError(f"fit_pixels: time_step = {time_step!r}; expected a positive number [s]")
-    if chunk_size is None:  # measured: 256 is the fastest on a CPU (BENCHMARKS.md)
+    if chunk_size is None:  # measured: 256 per core is the fastest on a CPU (BENCHMARKS.md)
         import jax  # noqa: PLC0415
 
-        chunk_size = _CPU_CHUNK if jax.default_backend() == "cpu" else _ACCELERATOR_CHUNK
+        cpu = jax.default_backend() == "cpu"
+        chunk_size = _CPU_CHUNK * n_devices() if cpu else _ACCELERATOR_CHUNK * n_devices()
     chunk_size = int(chunk_size)
     if chunk_size < 1:
         raise ValueError(f"fit_pixels: chunk_size = {chunk_size}; expected ≥ 1")
