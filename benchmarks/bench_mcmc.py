@@ -4,6 +4,9 @@ Run on demand (not a test)::
 
     python benchmarks/bench_mcmc.py            # full run (~10-15 min on 2 busy cores)
     python benchmarks/bench_mcmc.py --quick    # smoke run
+    python benchmarks/bench_mcmc.py --no-nuts --rounds 3 --steps 1000
+                                               # the emcee ratios, the defaults a user gets
+                                               # (every core), for BENCHMARKS.md
 
 Problem: the real SURFRAD Alamosa day (``invphys.io.read_surfrad()``, 2016-01-01),
 resampled to 2-minute steps (720 steps); the thermal model ``ThermalModel(conduction=
@@ -42,6 +45,12 @@ if "--xla-legacy-runtime" in sys.argv:  # must be set before JAX initialises its
     os.environ["XLA_FLAGS"] = (
         os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_thunk_runtime=false"
     ).strip()
+
+from invphys.cli import host_devices  # noqa: E402
+
+# before JAX starts its backend: one CPU device per usable core, as the invphys command
+# (the defaults a user gets; --threads N limits it, --cpu K pins to one core: one device)
+host_devices(int(sys.argv[sys.argv.index("--threads") + 1]) if "--threads" in sys.argv else None)
 
 import jax  # noqa: E402
 
@@ -287,12 +296,13 @@ def machine():
                     break
     except OSError:
         pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    load = " / ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
     cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     return (
-        f"{cpu}, {os.cpu_count()} logical CPUs (load {load:.1f}; this process on cores "
+        f"{cpu}, {os.cpu_count()} logical CPUs (load {load}, 1/5/15 min; this process on cores "
         f"{cores}), Python "
-        f"{platform.python_version()}, jax {jax.__version__} on {jax.devices()[0].platform}, "
+        f"{platform.python_version()}, jax {jax.__version__} on {jax.devices()[0].platform} "
+        f"({len(jax.devices())} device(s): the walkers split over them), "
         f"numpy {np.__version__}, emcee {emcee.__version__}"
     )
 
@@ -300,6 +310,12 @@ def machine():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="short smoke run")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="CPU devices (cores) for JAX (default: every usable core, as the invphys command)",
+    )
     ap.add_argument("--steps", type=int, default=2000, help="emcee steps (JAX run)")
     ap.add_argument(
         "--numpy-steps",

@@ -81,7 +81,16 @@ FREE = ("albedo", "emissivity", "r_value", "interior_temperature_initial")
 _COMPILE_S = [0.0]  # seconds JAX reports spent tracing/lowering/compiling, running total
 
 
-def _setup():
+_THREADS = [None]  # --threads: the CPU devices (cores) fit_pixels splits its lanes over
+
+
+def _setup(threads=None):
+    """x64 and, before JAX starts its backend, one CPU device per usable core (or
+    ``threads``), as the ``invphys`` command sets them: the defaults a user gets. Under
+    ``taskset -c 0`` that is one device."""
+    from invphys.cli import host_devices
+
+    host_devices(threads)
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -149,8 +158,13 @@ def run_ours(v, params, chunk, dtype="float64", warmup_pixels=1024, model=None):
     warm-up, compile seconds inside the timed fit, mean LM steps per pixel, LM rounds)."""
     from invphys.fit import fit_pixels
 
+    chunk = chunk or None  # 0 / None: fit_pixels' default (256 per CPU device)
     kw = dict(time_step=v.time_step, params=params, chunk_size=chunk, dtype=dtype, model=model)
     ny, nx = v.values.shape[1:]
+    if chunk is None:
+        from invphys.fit._devices import n_devices
+
+        chunk = 256 * n_devices()
     rows = min(ny, max(1, -(-max(chunk, warmup_pixels) // nx)))
     t = time.perf_counter()
     fit_pixels(v.drivers, v.values[:, :rows], **kw)
@@ -378,6 +392,12 @@ def agreement_se(ours, stderr, other, idx):
     return worst
 
 
+def _n_devices() -> int:
+    import jax
+
+    return len(jax.local_devices())
+
+
 def ratios_simple(a):
     """fit_pixels against the same-physics scipy loop (eq. 16, Python floats)."""
     v0, params = make(a.pixels, a.steps)
@@ -392,8 +412,8 @@ def ratios_simple(a):
     per_ours, per_sp = t_ours / npix, t_sp / idx.size
     print(
         f"\neq. 16 workload ({SIMPLE_MODEL}), {npix} pixels, chunk {a.chunk or 'default'}, "
-        f"CPU cores this process may use {len(os.sched_getaffinity(0))}; load "
-        f"{os.getloadavg()[0]:.2f}:\n"
+        f"CPU cores this process may use {len(os.sched_getaffinity(0))}, JAX devices "
+        f"{_n_devices()}; load {os.getloadavg()[0]:.2f} (1-min):\n"
         "| method | pixels timed | per pixel | fit_pixels faster by | pixels within 0.1 SE "
         "(largest |diff|/SE) |\n|---|---|---|---|---|"
     )
@@ -621,7 +641,7 @@ def _reset_peak_rss() -> bool:
         return False
 
 
-def scaling_point(pixels, steps, chunk, time_step):
+def scaling_point(pixels, steps, chunk, time_step, threads=None):
     """One scaling point in this (fresh) process; prints one JSON line.
 
     The synthetic video is made first (its generation holds the clean and the noisy
@@ -633,7 +653,7 @@ def scaling_point(pixels, steps, chunk, time_step):
     import gc
     import types
 
-    _setup()
+    _setup(threads)
     t_gen = time.perf_counter()
     v, params = make(pixels, steps, time_step=time_step)
     t_gen = time.perf_counter() - t_gen
@@ -663,6 +683,8 @@ def scaling_point(pixels, steps, chunk, time_step):
                 maxrss_mib=rss,
                 stack_mib=v.values.nbytes / 2**20,
                 ok=int(m.counts()["OK"]),
+                devices=_n_devices(),
+                load=os.getloadavg()[0],
             )
         )
     )
@@ -672,7 +694,7 @@ def _ints(s: str) -> list[int]:
     return [int(x) for x in s.split(",") if x.strip()]
 
 
-def _run_point(px, st, chunk, ts, log):
+def _run_point(px, st, chunk, ts, log, threads=None):
     commit = _commit()
     out = subprocess.run(
         [
@@ -683,6 +705,7 @@ def _run_point(px, st, chunk, ts, log):
             str(st),
             str(chunk),
             repr(float(ts)),
+            *(["--threads", str(threads)] if threads else []),
         ],
         capture_output=True,
         text=True,
@@ -713,21 +736,26 @@ def _print_point(d):
     px, st = d["pixels"], d["steps"]
     pk = "-" if d["peak_fit_mib"] is None else f"{d['peak_fit_mib']:.0f}"
     print(
-        f"| {px} | {st} x {d['time_step']:g} s | {d['chunk']} | {d['seconds']:.2f} | "
+        f"| {px} | {st} x {d['time_step']:g} s | {d['devices']} | {d['chunk'] or 'default'} | "
+        f"{d['seconds']:.2f} | "
         f"{d['seconds'] / (px * st) * 1e6:.2f} | {d['lm_steps']:.1f} | "
         f"{d['seconds'] / (px * st * d['lm_steps']) * 1e9:.2f} | {d['compile_in_timed']:.1f} | "
-        f"{d['stack_mib']:.0f} | {pk} | {d['maxrss_mib']:.0f} |",
+        f"{d['stack_mib']:.0f} | {pk} | {d['maxrss_mib']:.0f} | {d['load']:.2f} |",
         flush=True,
     )
 
 
+_HEAD = (
+    "| pixels | steps x step | devices (cores) | chunk | seconds | us/(pixel*step) | "
+    "mean LM steps/pixel | ns/(pixel*step*LM step) | compile in timed fit s (taken off) | "
+    "stack MiB | peak RSS of the fit MiB | ru_maxrss MiB (generation incl.) | load |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
 def scaling(a):
     """The scaling tables: pixels at a.steps x 90 s, then steps over a fixed span."""
-    head = (
-        "| pixels | steps x step | chunk | seconds | us/(pixel*step) | mean LM steps/pixel | "
-        "ns/(pixel*step*LM step) | compile in timed fit s (taken off) | stack MiB | peak RSS of the fit MiB | "
-        "ru_maxrss MiB (generation incl.) |\n|---|---|---|---|---|---|---|---|---|---|---|"
-    )
+    head = _HEAD
     print(f"\nscaling in pixels (fresh process per point; warm time; src/ at {_commit()}):")
     print(head)
     for px in _ints(a.scaling_pixels):
@@ -743,11 +771,42 @@ def scaling(a):
         _print_point(d)
 
 
+def video(a):
+    """The full 320 x 240 x 760 video with the defaults (every usable core, the default
+    chunk and flat-plate model), then a fixed subset of its rows on one core and on every
+    core (the 1 vs all-cores speed-up on the same pixels); a fresh process per point."""
+    print(f"\nthe full video and the cores (fresh process per point; src/ at {_commit()}):")
+    print(_HEAD)
+    _print_point(_run_point(76800, a.steps, a.chunk, 90.0, a.log, a.threads))
+    for threads in (1, a.threads or len(os.sched_getaffinity(0))):
+        _print_point(_run_point(a.video_subset, a.steps, a.chunk, 90.0, a.log, threads))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--pixels", type=int, default=2560, help="pixels fitted by ours")
     ap.add_argument("--steps", type=int, default=760)
-    ap.add_argument("--chunk", type=int, default=256, help="chunk size (ours and optimistix)")
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=0,
+        help="chunk size (ours and optimistix; 0: fit_pixels' default, 256 per CPU device)",
+    )
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="CPU devices (cores) for fit_pixels (default: every usable core, as the "
+        "invphys command; under taskset -c 0 one)",
+    )
+    ap.add_argument(
+        "--video",
+        action="store_true",
+        help="the full 320 x 240 x 760 video (time, peak memory) and a subset on 1 vs all cores",
+    )
+    ap.add_argument(
+        "--video-subset", type=int, default=7680, help="pixels of the 1-core subset (24 rows)"
+    )
     ap.add_argument(
         "--optimistix-pixels", type=int, default=256, help="random pixels for optimistix"
     )
@@ -777,18 +836,25 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.scaling_point:
         px, st, ch, ts = a.scaling_point
-        return scaling_point(int(px), int(st), int(ch), float(ts))
-    _setup()
+        return scaling_point(int(px), int(st), int(ch), float(ts), a.threads)
+    _setup(a.threads)
     import jax
 
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs "
-        f"(shared), {platform.system()}; jax {jax.__version__} on {jax.devices()[0].platform}; "
-        f"load average at start {os.getloadavg()[0]:.2f}; src/ at commit {_commit()}",
+        f"(shared), {platform.system()}; jax {jax.__version__} on {jax.devices()[0].platform}, "
+        f"{len(jax.devices())} device(s), cores this process may use "
+        f"{len(os.sched_getaffinity(0))}; load average at start "
+        f"{' / '.join(f'{x:.2f}' for x in os.getloadavg())} (1/5/15 min); "
+        f"src/ at commit {_commit()}",
         flush=True,
     )
     if a.float32:
         return float32_check(a)
+    if a.video:
+        video(a)
+        print(f"load average at the end {os.getloadavg()[0]:.2f}")
+        return None
     if a.same_physics_only:
         ratios_simple(a)
     elif not a.scaling_only:
@@ -820,7 +886,7 @@ def ratios(a):
         return np.sort(rng.choice(npix, size=min(k, npix), replace=False))
 
     idx_ox = sample(a.optimistix_pixels)
-    ox, t_ox, tc_ox = run_optimistix(v, params, a.chunk, idx_ox)
+    ox, t_ox, tc_ox = run_optimistix(v, params, a.chunk or 256, idx_ox)
     print(
         f"optimistix: {t_ox:.2f} s warm for {idx_ox.size} random pixels "
         f"({t_ox / idx_ox.size * 1e3:.2f} ms/pixel), compile {tc_ox:.1f} s",
