@@ -23,6 +23,13 @@ are gathered into a smaller batch (padded to a power of two, so only a handful o
 ever compiled) and the next round runs on those alone. The compiled round is cached on the residual function and
 the static configuration, so repeated calls (chunks, frames) do not recompile.
 
+Devices: every batched stage (the start, the rounds, the covariance's Jacobian) runs as one
+``jax.shard_map`` computation over the local devices of the default backend (``fit._devices``;
+one device: unchanged), each device on its block of lanes with its own round loop; the lane
+count is padded to a multiple of the device count. A residual that calls LAPACK stays on one
+device (XLA:CPU's batched LAPACK kernels deadlock its thread pool when several devices run
+them at once), and the covariance's SVD runs on one device.
+
 Covariance per problem: as :func:`~invphys.fit.least_squares` (SVD of the
 column-equilibrated exact Jacobian in constrained units, scaled by χ²/(n − p) when no
 ``sigma`` is given).

@@ -371,8 +371,8 @@ def fit_pixels(
         (default: the sky's (LW↓/σ)^¼ of each step).
     chunk_size
         Pixels per batched solve (the working memory); every chunk is
-        padded to this size so one compilation serves all. ``None``: 256 on the CPU
-        backend (the fastest per pixel there; larger chunks are slower), 2048 on an
+        padded to this size so one compilation serves all. ``None``: 256 per CPU device
+        (the fastest per pixel there; larger chunks are slower), 2048 on an
         accelerator.
     dtype
         ``"float64"`` (default) or ``"float32"``: the precision of the forward model
@@ -391,6 +391,18 @@ def fit_pixels(
 
     Notes
     -----
+    **Cores.** A chunk's pixels are split over the local devices of JAX's default backend
+    (one ``jax.shard_map`` computation; one accelerator: no split). On a CPU JAX shows one
+    device unless the count is set before its backend starts, e.g. first thing in a
+    script::
+
+        import os, jax
+        jax.config.update("jax_num_cpu_devices", len(os.sched_getaffinity(0)))
+
+    (or ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` in the environment). The
+    ``invphys`` command does this (``--threads N``, ``INVPHYS_THREADS``); the library never
+    does. The maps do not depend on the device count beyond rounding.
+
     Each pixel minimises :math:`\sum_i (m_i(\theta) - y_i)^2` over its usable frames
     (finite, below ``saturation``), where :math:`m_i` is the sensor's prediction from
     :meth:`~invphys.models.thermal.ThermalModel.simulate` with the pixel's parameters
