@@ -311,6 +311,15 @@ def _add_body_colour(sub) -> None:
     bcol.set_defaults(func=_cmd_body_colour)
 
 
+def _add_threads(parser) -> None:
+    parser.add_argument(
+        "--threads",
+        type=_threads,
+        default=None,
+        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``invphys`` command (``--help`` on every subcommand)."""
     from ._version import __version__
@@ -333,12 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="invphys-demo", help="output folder (default: %(default)s)")
     demo.add_argument("--seed", type=_seed, default=0, help="random seed (default: %(default)s)")
     demo.add_argument("--quiet", action="store_true", help="no progress bars or summary")
-    demo.add_argument(
-        "--threads",
-        type=_threads,
-        default=None,
-        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
-    )
+    _add_threads(demo)
     demo.set_defaults(func=_cmd_demo)
 
     fit = sub.add_parser(
@@ -361,12 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="start a new chain.h5 instead of continuing the one in the result folder "
         "(needed when it belongs to another run: other settings, input files or code)",
     )
-    fit.add_argument(
-        "--threads",
-        type=_threads,
-        default=None,
-        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
-    )
+    _add_threads(fit)
     fit.set_defaults(func=_cmd_fit)
 
     chk = sub.add_parser(
@@ -460,12 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     fpx.add_argument("--workers", type=int, help="local Dask workers for --tiles")
     fpx.add_argument("--scheduler", help="a running dask scheduler's address for --tiles")
     fpx.add_argument("--quiet", action="store_true", help="print nothing on success")
-    fpx.add_argument(
-        "--threads",
-        type=_threads,
-        default=None,
-        help="CPU cores to use (default: every usable core, or INVPHYS_THREADS)",
-    )
+    _add_threads(fpx)
     fpx.set_defaults(func=_cmd_fit_pixels)
 
     _add_body_colour(sub)
