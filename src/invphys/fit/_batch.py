@@ -398,6 +398,8 @@ def _has_lapack(cfg: _Config, z0, fixed, args_j) -> bool:
     pool and waits for it from a thread of the same pool: run from several devices at once
     it can deadlock, so such lanes are not split over devices."""
     key = cfg
+    if len(_LAPACK_SEEN) > 64:  # the keys hold residual functions alive: keep it small
+        _LAPACK_SEEN.clear()
     if key not in _LAPACK_SEEN:
         one = dataclasses.replace(cfg, mesh=None)
         sel = np.zeros(1, dtype=int)
