@@ -4,8 +4,7 @@ Run on demand (not a test)::
 
     python benchmarks/bench_mcmc.py            # full run (~10-15 min on 2 busy cores)
     python benchmarks/bench_mcmc.py --quick    # smoke run
-    python benchmarks/bench_mcmc.py --no-nuts --rounds 3 --steps 1000
-                                               # the emcee ratios, the defaults a user gets
+    python benchmarks/bench_mcmc.py --no-nuts  # the emcee ratios, the defaults a user gets
                                                # (every core), for BENCHMARKS.md
 
 Problem: the real SURFRAD Alamosa day (``invphys.io.read_surfrad()``, 2016-01-01),

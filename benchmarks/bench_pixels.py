@@ -777,7 +777,7 @@ def video(a):
     core (the 1 vs all-cores speed-up on the same pixels); a fresh process per point."""
     print(f"\nthe full video and the cores (fresh process per point; src/ at {_commit()}):")
     print(_HEAD)
-    _print_point(_run_point(76800, a.steps, a.chunk, 90.0, a.log, a.threads))
+    _print_point(_run_point(a.video_pixels, a.steps, a.chunk, 90.0, a.log, a.threads))
     for threads in (1, a.threads or len(os.sched_getaffinity(0))):
         _print_point(_run_point(a.video_subset, a.steps, a.chunk, 90.0, a.log, threads))
 
@@ -805,7 +805,10 @@ def main(argv=None):
         help="the full 320 x 240 x 760 video (time, peak memory) and a subset on 1 vs all cores",
     )
     ap.add_argument(
-        "--video-subset", type=int, default=7680, help="pixels of the 1-core subset (24 rows)"
+        "--video-pixels", type=int, default=76800, help="pixels of the video (320 x 240)"
+    )
+    ap.add_argument(
+        "--video-subset", type=int, default=5120, help="pixels of the 1-core subset (16 rows)"
     )
     ap.add_argument(
         "--optimistix-pixels", type=int, default=256, help="random pixels for optimistix"
