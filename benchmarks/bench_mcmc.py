@@ -301,7 +301,7 @@ def machine():
         f"{cpu}, {os.cpu_count()} logical CPUs (load {load}, 1/5/15 min; this process on cores "
         f"{cores}), Python "
         f"{platform.python_version()}, jax {jax.__version__} on {jax.devices()[0].platform} "
-        f"({len(jax.devices())} device(s): the walkers split over them), "
+        f"({len(jax.devices())} device(s); the log-probability runs on one), "
         f"numpy {np.__version__}, emcee {emcee.__version__}"
     )
 

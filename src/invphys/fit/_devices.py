@@ -1,7 +1,6 @@
 """Lanes split over the local devices of JAX's default backend (one computation).
 
-A batched solve or a vectorised log-probability is ``vmap``-ped over independent lanes
-(pixels, problems, walkers). With more than one local device, :func:`over_devices` wraps
+A batched solve is ``vmap``-ped over independent lanes (pixels, problems). With more than one local device, :func:`over_devices` wraps
 such a function in :func:`jax.shard_map` over a 1-D mesh of :func:`jax.local_devices`:
 each device runs the function (its own ``lax.while_loop``, so a data-dependent early exit
 on one device does not hold up the other) on its block of lanes, and the lane count is

@@ -45,7 +45,6 @@ from emcee.moves import StretchMove
 
 from ..internal._validation import require_x64
 from ._chain import ChainFileError, ChainStore, MemoryChain
-from ._devices import lane_mesh, over_devices, padded
 from ._diagnostics import Diagnostics, diagnose
 from ._params import Param, ParamSpace
 
@@ -325,35 +324,15 @@ _JIT_CACHE_SIZE = 8
 
 
 def _jit_vmapped(space: ParamSpace, fn: Callable, includes_prior: bool) -> Callable:
-    vm = jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None))
-    mesh = lane_mesh()
-    return jax.jit(vm) if mesh is None else _OverDevices(vm, mesh)
-
-
-class _OverDevices:
-    """A vmapped log-density with its walkers split over the local devices (one jitted
-    computation; the walker count padded to a multiple of the device count). A log-density
-    that calls LAPACK stays on one device: XLA:CPU's batched LAPACK kernels, run from
-    several devices at once, can deadlock its thread pool."""
-
-    def __init__(self, vm: Callable, mesh):
-        self._vm, self._mesh, self._f = vm, mesh, None
-
-    def __call__(self, z, args):
-        n = z.shape[0]
-        if self._f is None:
-            one = jax.jit(self._vm)
-            lapack = "lapack" in one.lower(z[:1], args).as_text()
-            self._f = one if lapack else jax.jit(over_devices(self._vm, (True, False), self._mesh))
-            self._k = 1 if lapack else int(self._mesh.size)
-        m = padded(n, self._k)
-        zp = z if m == n else jnp.concatenate([z, jnp.broadcast_to(z[:1], (m - n, *z.shape[1:]))])
-        return self._f(zp, args)[:n]
+    """The jitted, vmapped log-density, on one device. Not split over several devices
+    (unlike least_squares_batch's lanes): measured on 2 CPU cores (BENCHMARKS.md), a
+    64-walker call split over 2 host devices took 15.0 ms per emcee step against 9.9 ms on
+    one device."""
+    return jax.jit(jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None)))
 
 
 def vectorised_logdensity(space: ParamSpace, fn: Callable, includes_prior: bool) -> Callable:
-    """``jax.jit(jax.vmap(logdensity))`` over walkers, cached per (fn, params) pair; with
-    several local devices the walkers are split over them (:class:`_OverDevices`)."""
+    """``jax.jit(jax.vmap(logdensity))`` over walkers, cached per (fn, params) pair."""
     key = (fn, json.dumps(_space_spec(space), sort_keys=True), bool(includes_prior))
     if inspect.ismethod(fn):
         return _jit_vmapped(space, fn, includes_prior)
