@@ -26,6 +26,7 @@ from jaxtyping import Bool, Float
 
 from ..models.thermal import Drivers, ThermalModel
 from ._batch import BatchStatus, least_squares_batch
+from ._devices import n_devices
 from ._params import Param
 
 __all__ = ["PixelMaps", "PixelStatus", "fit_pixels"]
@@ -226,10 +227,11 @@ def _check_call(drivers, observation, time_step, sensor, dtype, chunk_size):
     time_step = float(time_step)
     if not time_step > 0:
         raise ValueError(f"fit_pixels: time_step = {time_step!r}; expected a positive number [s]")
-    if chunk_size is None:  # measured: 256 is the fastest on a CPU (BENCHMARKS.md)
+    if chunk_size is None:  # measured: 256 per core is the fastest on a CPU (BENCHMARKS.md)
         import jax  # noqa: PLC0415
 
-        chunk_size = _CPU_CHUNK if jax.default_backend() == "cpu" else _ACCELERATOR_CHUNK
+        cpu = jax.default_backend() == "cpu"
+        chunk_size = _CPU_CHUNK * n_devices() if cpu else _ACCELERATOR_CHUNK * n_devices()
     chunk_size = int(chunk_size)
     if chunk_size < 1:
         raise ValueError(f"fit_pixels: chunk_size = {chunk_size}; expected ≥ 1")
@@ -369,8 +371,8 @@ def fit_pixels(
         (default: the sky's (LW↓/σ)^¼ of each step).
     chunk_size
         Pixels per batched solve (the working memory); every chunk is
-        padded to this size so one compilation serves all. ``None``: 256 on the CPU
-        backend (the fastest per pixel there; larger chunks are slower), 2048 on an
+        padded to this size so one compilation serves all. ``None``: 256 per CPU device
+        (the fastest per pixel there; larger chunks are slower), 2048 on an
         accelerator.
     dtype
         ``"float64"`` (default) or ``"float32"``: the precision of the forward model
@@ -389,6 +391,18 @@ def fit_pixels(
 
     Notes
     -----
+    **Cores.** A chunk's pixels are split over the local devices of JAX's default backend
+    (one ``jax.shard_map`` computation; one accelerator: no split). On a CPU JAX shows one
+    device unless the count is set before its backend starts, e.g. first thing in a
+    script::
+
+        import os, jax
+        jax.config.update("jax_num_cpu_devices", len(os.sched_getaffinity(0)))
+
+    (or ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` in the environment). The
+    ``invphys`` command does this (``--threads N``, ``INVPHYS_THREADS``); the library never
+    does. The maps do not depend on the device count beyond rounding.
+
     Each pixel minimises :math:`\sum_i (m_i(\theta) - y_i)^2` over its usable frames
     (finite, below ``saturation``), where :math:`m_i` is the sensor's prediction from
     :meth:`~invphys.models.thermal.ThermalModel.simulate` with the pixel's parameters

@@ -323,17 +323,25 @@ _JIT_CACHE: collections.OrderedDict = collections.OrderedDict()
 _JIT_CACHE_SIZE = 8
 
 
+def _jit_vmapped(space: ParamSpace, fn: Callable, includes_prior: bool) -> Callable:
+    """The jitted, vmapped log-density, on one device. Not split over several devices
+    (unlike least_squares_batch's lanes): measured on 2 CPU cores (BENCHMARKS.md), a
+    64-walker call split over 2 host devices took 15.0 ms per emcee step against 9.9 ms on
+    one device."""
+    return jax.jit(jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None)))
+
+
 def vectorised_logdensity(space: ParamSpace, fn: Callable, includes_prior: bool) -> Callable:
     """``jax.jit(jax.vmap(logdensity))`` over walkers, cached per (fn, params) pair."""
     key = (fn, json.dumps(_space_spec(space), sort_keys=True), bool(includes_prior))
     if inspect.ismethod(fn):
-        return jax.jit(jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None)))
+        return _jit_vmapped(space, fn, includes_prior)
     try:
         hit = _JIT_CACHE.get(key)
     except TypeError:  # unhashable callable
-        return jax.jit(jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None)))
+        return _jit_vmapped(space, fn, includes_prior)
     if hit is None:
-        hit = jax.jit(jax.vmap(make_logdensity(space, fn, includes_prior), in_axes=(0, None)))
+        hit = _jit_vmapped(space, fn, includes_prior)
         _JIT_CACHE[key] = hit
         while len(_JIT_CACHE) > _JIT_CACHE_SIZE:
             _JIT_CACHE.popitem(last=False)
