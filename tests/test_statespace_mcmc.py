@@ -13,6 +13,7 @@ import json
 import math
 import re
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from scipy import stats
@@ -122,3 +123,33 @@ def test_emcee_log_density_is_filter_likelihood_plus_prior_plus_jacobian(sampled
         expect += sum(_log_prior_and_jacobian(problem.params[n], point[n]) for n in free)
         stored = float(idata.sample_stats["lp"].values[c, d])
         assert stored == pytest.approx(expect, rel=1e-9, abs=1e-6)
+
+
+def test_the_smoothed_band_carries_the_parameters_uncertainty(tmp_path):
+    """interior_smoothed_sd² − the plug-in sd² equals J Σ_z Jᵀ, with J = ∂m_k|n/∂z by
+    central differences of the smoother (independent of the forward-mode Jacobian the
+    series uses) and Σ_z the fit's unconstrained Laplace covariance."""
+    from invphys.fit import ParamSpace, fit_state_space, state_space_series
+
+    (tmp_path / "run.toml").write_text(small_run_text())
+    problem = build_state_space_problem(load_run(tmp_path / "run.toml"))
+    fit = fit_state_space(problem)
+    series = state_space_series(problem, fit.values, fit)
+    plug = series["interior_smoothed_sd_given_parameters"]
+    total = series["interior_smoothed_sd"]
+    space = ParamSpace(problem.params)
+    z = np.asarray(fit.unconstrained, dtype=float)
+
+    def smoothed(zz):
+        values = space.to_values(jnp.asarray(zz))
+        return np.asarray(problem.smooth(values)[1].mean[:, problem.interior_index(values)])
+
+    h = 1e-5
+    jac = np.stack(
+        [(smoothed(z + h * e) - smoothed(z - h * e)) / (2 * h) for e in np.eye(z.size)], axis=1
+    )
+    cov = np.where(np.isfinite(fit.covariance_unconstrained), fit.covariance_unconstrained, 0)
+    expected = plug**2 + np.einsum("ki,ij,kj->k", jac, cov, jac)
+    assert np.all(total >= plug)
+    np.testing.assert_allclose(total**2, expected, rtol=1e-5, atol=1e-10)
+    assert np.any(total > 1.01 * plug)  # e.g. the initial interior temperature is fitted

@@ -433,7 +433,7 @@ def _fit_state_space_run(
         f"state space: {'converged' if fit.converged else 'DID NOT CONVERGE'} in "
         f"{perf_counter() - t0:.1f} s",
     )
-    series = state_space_series(problem, fit.values)
+    series = state_space_series(problem, fit.values, fit)
     diag = series.pop("innovation_diagnostics")
     idx = np.concatenate([np.arange(a, b) for a, b in run.segments])
     time = run.time[idx]

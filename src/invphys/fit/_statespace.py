@@ -254,6 +254,9 @@ class StateSpaceFit:
         The optimum in the unconstrained space.
     n_data
         Observed values.
+    covariance_unconstrained
+        The Laplace covariance in the unconstrained space (the inverse Hessian; NaN rows and
+        columns for the parameters without an interval), in the order of ``free``.
     """
 
     values: Mapping[str, float]
@@ -268,6 +271,7 @@ class StateSpaceFit:
     n_steps: int
     unconstrained: np.ndarray
     n_data: int
+    covariance_unconstrained: np.ndarray | None = None
 
     @property
     def aic(self) -> float:
@@ -416,6 +420,7 @@ def _laplace(problem, space: ParamSpace, z, hess, sol) -> StateSpaceFit:
         n_steps=int(sol.stats["num_steps"]),
         unconstrained=z,
         n_data=problem.n_data,
+        covariance_unconstrained=cov_z,
     )
 
 
@@ -500,16 +505,28 @@ def innovation_diagnostics(standardised: np.ndarray, max_lag: int = 10) -> dict[
     }
 
 
-def state_space_series(problem: StateSpaceProblem, values: Mapping[str, float]) -> dict:
+def state_space_series(
+    problem: StateSpaceProblem, values: Mapping[str, float], fit: StateSpaceFit | None = None
+) -> dict:
     """The per-step series a state-space fit reports, at ``values``.
+
+    Parameters
+    ----------
+    problem, values
+        The problem and the parameter values (usually ``fit.values``).
+    fit
+        The fit, when its Laplace covariance should widen the smoothed band
+        (:func:`smoothed_interior`); parameters without an interval count as known.
 
     Returns
     -------
     dict with ``"<sensor>_predicted"`` (one-step prediction h(m_k|k−1)),
     ``"<sensor>_innovation"`` (standardised; NaN where missing), ``"interior_filtered"`` and
-    ``"interior_filtered_sd"`` (m_k|k, the estimate from the data up to step k),
-    ``"interior_smoothed"`` and ``"interior_smoothed_sd"`` (m_k|n, from all data), each of
-    the problem's length; and ``"innovation_diagnostics"``: per sensor
+    ``"interior_filtered_sd"`` (m_k|k, the estimate from the data up to step k, given the
+    parameters), ``"interior_smoothed"`` and ``"interior_smoothed_sd"`` (m_k|n, from all
+    data; with ``fit``, the sd includes the parameters' uncertainty, and
+    ``"interior_smoothed_sd_given_parameters"`` is the plug-in P_k|n alone), each of the
+    problem's length; and ``"innovation_diagnostics"``: per sensor
     :func:`innovation_diagnostics`. [data units; K]
     """
     v = {k: jnp.asarray(x) for k, x in values.items()}
@@ -526,5 +543,14 @@ def state_space_series(problem: StateSpaceProblem, values: Mapping[str, float]) 
     out["interior_filtered_sd"] = np.sqrt(np.maximum(np.asarray(f.filtered_cov[:, i, i]), 0.0))
     out["interior_smoothed"] = np.asarray(s.mean[:, i])
     out["interior_smoothed_sd"] = np.sqrt(np.maximum(np.asarray(s.cov[:, i, i]), 0.0))
+    cov_z = None if fit is None else fit.covariance_unconstrained
+    if cov_z is not None and np.isfinite(cov_z).any():
+        space = ParamSpace(problem.params)
+        known = np.where(np.isfinite(cov_z), cov_z, 0.0)
+        _, sd = jax.jit(smoothed_interior, static_argnums=(0, 1))(
+            problem, space, jnp.asarray(fit.unconstrained), jnp.asarray(known)
+        )
+        out["interior_smoothed_sd_given_parameters"] = out["interior_smoothed_sd"]
+        out["interior_smoothed_sd"] = np.asarray(sd)
     out["innovation_diagnostics"] = diag
     return out
