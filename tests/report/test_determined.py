@@ -47,6 +47,18 @@ def test_posterior_mass_in_the_outer_five_percent():
     assert _codes(TIGHT, P, samples=inside) == []
 
 
+def test_posterior_mass_at_a_bound_of_a_range_of_decades_is_on_a_log_scale():
+    """R in [0.001, 5]: a posterior at 0.05–0.08 lies in the linear outer 5 % (below
+    0.251) but is 50× the bound; on the log scale the outer 5 % ends at 0.0015."""
+    r = Param(0.06, lower=0.001, upper=5.0)
+    rng = np.random.default_rng(1)
+    entry = {"ci90": [0.05, 0.08], "at_bound": False}
+    inside = rng.uniform(0.05, 0.08, 1000)
+    assert _codes(entry, r, best=0.06, stderr=0.01, samples=inside) == []
+    piled = np.concatenate([rng.uniform(0.05, 0.08, 800), rng.uniform(0.001, 0.0014, 200)])
+    assert _codes(entry, r, best=0.06, stderr=0.01, samples=piled) == ["bound_mass"]
+
+
 def test_interval_wider_than_half_the_prior():
     # uniform on [0, 1]: central 90 % is [0.05, 0.95], half of it 0.45 wide
     assert _codes({**TIGHT, "ci90": [0.2, 0.7]}, P) == ["prior_width"]

@@ -5,7 +5,9 @@ A parameter is *not determined* when any of these holds (the code in ``reasons``
 - ``at_bound``: it ended at a bound of its allowed range;
 - ``near_bound``: its best fit lies within one Laplace standard error of a bound;
 - ``bound_mass``: more than 10 % of its posterior mass lies in the outer 5 % of its range
-  (at either end; both bounds finite, a posterior sampled);
+  (at either end; both bounds finite, a posterior sampled; on a log scale when the range
+  is positive and spans more than a decade, as an R-value's 0.001–5 does, so that a
+  posterior at 0.06 is not called piled at 0.001);
 - ``prior_width``: its 90 % interval spans more than half of its prior's central 90 %
   range (the prior, not the data, sets it; a parameter without a prior has the uniform
   one of its bounds);
@@ -122,8 +124,12 @@ def reasons_for(
             )
     if samples is not None and lo is not None and hi is not None:
         x = np.asarray(samples, dtype=float)
-        edge = 0.05 * (hi - lo)
-        mass = float(np.mean((x < lo + edge) | (x > hi - edge))) if x.size else 0.0
+        if lo > 0 and hi / lo > 10:  # a range of decades: its outer 5 % on a log scale
+            x, lo_s, hi_s = np.log(x), math.log(lo), math.log(hi)
+        else:
+            lo_s, hi_s = lo, hi
+        edge = 0.05 * (hi_s - lo_s)
+        mass = float(np.mean((x < lo_s + edge) | (x > hi_s - edge))) if x.size else 0.0
         if mass > BOUND_MASS:
             out.append(
                 (
