@@ -320,20 +320,8 @@ def _add_threads(parser) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``invphys`` command (``--help`` on every subcommand)."""
-    from ._version import __version__
-
-    parser = argparse.ArgumentParser(
-        prog="invphys",
-        description=(
-            "Estimate physical parameters of real surfaces (albedo, emissivity, R-value, ...) "
-            "from sensor logs and weather, with honest uncertainty."
-        ),
-    )
-    parser.add_argument("--version", action="version", version=f"invphys {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
+def _add_demo(sub) -> None:
+    """The ``demo`` subcommand."""
     demo = sub.add_parser(
         "demo",
         help="run the embedded real example (SURFRAD Alamosa, 2016-01-01) end to end",
@@ -350,6 +338,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_threads(demo)
     demo.set_defaults(func=_cmd_demo)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``invphys`` command (``--help`` on every subcommand)."""
+    from ._version import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="invphys",
+        description=(
+            "Estimate physical parameters of real surfaces (albedo, emissivity, R-value, ...) "
+            "from sensor logs and weather, with honest uncertainty."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"invphys {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    _add_demo(sub)
 
     fit = sub.add_parser(
         "fit",

@@ -165,6 +165,7 @@ def test_variants_table(tmp_path):
         "noise": ["white"],
         "convection": ["simple", "forced_only"],
         "stacking": False,
+        "automatic": True,
     }
 
 

@@ -86,9 +86,13 @@ def bootstrap_particle_filter(
     y, msk = jnp.asarray(observations, dtype=float), jnp.asarray(mask, bool)
     shape = (y.shape[0], m0.shape[0])  # (steps, states)
     nx = shape[1]
-    q = jnp.asarray(intensity, dtype=float) * jnp.ones(nx)
-    r = jnp.asarray(measurement_variance, dtype=float) * jnp.ones(y.shape)
-    g = jnp.zeros(shape) if inflation is None else jnp.asarray(inflation, float) * jnp.ones(shape)
+    q = jnp.broadcast_to(jnp.asarray(intensity, dtype=float), (nx,))
+    r = jnp.broadcast_to(jnp.asarray(measurement_variance, dtype=float), y.shape)
+    g = (
+        jnp.zeros(shape)
+        if inflation is None
+        else jnp.broadcast_to(jnp.asarray(inflation, dtype=float), shape)
+    )
     dt = jnp.asarray(time_step, dtype=float)
     P0 = jnp.asarray(initial_cov, dtype=float)
     L0 = jnp.linalg.cholesky(P0 + 1e-300 * jnp.eye(nx) + 1e-12 * jnp.diag(jnp.diag(P0)))
