@@ -585,7 +585,17 @@ def describe_run(run, out: str | Path | None = None, *, mcmc: bool | None = None
             lines.append(f"maps would go to {out / 'maps.nc'}")
             return "\n".join(lines)
     chain = check_chain(run, out, mcmc=mcmc)
-    problem = build_problem(run)
+    if run.model.process_noise:  # the state-space problem's own checks (docs/physics.md)
+        from .build import build_state_space_problem
+
+        problem = build_state_space_problem(run)
+        lines[-1] = f"segments: {len(run.segments)} (every one fitted, the filter across gaps)"
+        lines.append(
+            f"likelihood: state space, the {run.model.state_filter.upper()} approximation "
+            "(process noise; white sensor noise)"
+        )
+    else:
+        problem = build_problem(run)
     check_enough_data(run, problem)
     lines += [
         "free parameters: "

@@ -127,6 +127,26 @@ def test_ar1_noise_with_process_noise_is_an_error(tmp_path):
         build_state_space_problem(load_run(path))
 
 
+def test_invphys_check_applies_the_state_space_checks(tmp_path, capsys):
+    """``invphys check`` builds the state-space problem for a process-noise run: the AR(1)
+    conflict that ``invphys fit`` refuses is refused there too (exit 2, no traceback), and
+    a valid run says which likelihood it would use."""
+    from invphys.cli import main
+
+    text = _demo_path().read_text()
+    text = text.replace('time_step = "10min"', 'time_step = "10min"\nprocess_noise = true')
+    (tmp_path / "ar1.toml").write_text(text.replace("walkers = 16", "walkers = 32"))
+    assert main(["check", str(tmp_path / "ar1.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "white" in err and "Traceback" not in err
+    white = re.sub(r"noise = \{[^}]*\}", 'noise = { model = "white" }', text)
+    (tmp_path / "white.toml").write_text(white.replace("walkers = 16", "walkers = 32"))
+    assert main(["check", str(tmp_path / "white.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "likelihood: state space, the EKF approximation" in out
+    assert "process_noise_interior" in out and "sigma_uw_ir" in out
+
+
 def test_run_file_r_value_without_state_names_surface_heat_capacity(tmp_path):
     text = _demo_path().read_text()
     text = text.replace('time_step = "10min"', 'time_step = "10min"\nprocess_noise = true')
