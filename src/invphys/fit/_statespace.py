@@ -544,7 +544,7 @@ def state_space_series(
     out["interior_smoothed"] = np.asarray(s.mean[:, i])
     out["interior_smoothed_sd"] = np.sqrt(np.maximum(np.asarray(s.cov[:, i, i]), 0.0))
     cov_z = None if fit is None else fit.covariance_unconstrained
-    if cov_z is not None and np.isfinite(cov_z).any():
+    if fit is not None and cov_z is not None and np.isfinite(cov_z).any():
         space = ParamSpace(problem.params)
         known = np.where(np.isfinite(cov_z), cov_z, 0.0)
         _, sd = jax.jit(smoothed_interior, static_argnums=(0, 1))(

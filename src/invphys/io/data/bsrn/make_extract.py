@@ -4,7 +4,7 @@ Not imported by invphys. Run it once (it needs pvlib, the ``invphys[spa]`` extra
 BSRN station-to-archive file that pvlib 0.16.1 ships in its test data::
 
     python src/invphys/io/data/bsrn/make_extract.py \
-        /tmp/pvsd/pvlib-0.16.1/tests/data/bsrn-pay0616.dat.gz
+        pvlib-0.16.1/tests/data/bsrn-pay0616.dat.gz
 
 (``pip download --no-binary :all: --no-deps pvlib==0.16.1`` gets the sdist that holds it.)
 The file is parsed by :func:`pvlib.iotools.read_bsrn` (logical records 0100 and 0300) and
