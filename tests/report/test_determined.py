@@ -23,6 +23,24 @@ def _codes(entry, param, **kw):
     return [c for c, _ in reasons_for("x", entry, param, **kw)]
 
 
+def _entries(fit, params) -> dict:
+    """result.json's ``parameters`` entries of a least-squares fit, before the verdicts."""
+    return {
+        n: {
+            "value": float(fit.values[n]),
+            "stderr": None,
+            "ci90": None,
+            "unit": "",
+            "fixed": False,
+            "at_bound": bool(fit.at_bound[n]),
+            "stderr_reason": fit.stderr_reason[n],
+            "initial": float(params[n].value),
+            "determined": True,
+        }
+        for n in params
+    }
+
+
 P = Param(0.5, lower=0.0, upper=1.0)
 TIGHT = {"ci90": [0.48, 0.52], "at_bound": False}
 
@@ -121,20 +139,7 @@ def fitted():
     }
     fit = least_squares(residuals, params, (jnp.asarray(X), jnp.asarray(Y)))
     r = _result()
-    r["parameters"] = {
-        n: {
-            "value": float(fit.values[n]),
-            "stderr": None,
-            "ci90": None,
-            "unit": "",
-            "fixed": False,
-            "at_bound": bool(fit.at_bound[n]),
-            "stderr_reason": fit.stderr_reason[n],
-            "initial": float(params[n].value),
-            "determined": True,
-        }
-        for n in params
-    }
+    r["parameters"] = _entries(fit, params)
     apply_determined(r, params, fit)
     return r, fit
 
@@ -248,20 +253,7 @@ def _albedo_at_its_bound():
     }
     fit = least_squares(residuals, params, (jnp.asarray(X), jnp.asarray(0.5 * X)))
     r = _result()
-    r["parameters"] = {
-        n: {
-            "value": float(fit.values[n]),
-            "stderr": None,
-            "ci90": None,
-            "unit": "",
-            "fixed": False,
-            "at_bound": bool(fit.at_bound[n]),
-            "stderr_reason": fit.stderr_reason[n],
-            "initial": float(params[n].value),
-            "determined": True,
-        }
-        for n in params
-    }
+    r["parameters"] = _entries(fit, params)
     return r, params, fit
 
 
