@@ -13,7 +13,6 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 REFERENCE = Path(__file__).resolve().parent / "reference_data"
 
 
