@@ -306,9 +306,40 @@ def _solve_optx(problem: _Problem, method, z0, args, *, max_steps, rtol, atol):
     return z, FitStatus(int(code)), tuple(int(k) for k in np.asarray(steps)), ""
 
 
+@partial(jax.jit, static_argnums=(0, 1))
+def _lbfgsb_jit(spec: RowSpec, opts: tuple, x0, bounds, dyn: _Dyn, args):
+    """jaxopt's L-BFGS-B on ½Σr² in the physical (bounded) space, compiled once per row
+    function and options (the rounds of fit_problem and repeated fits reuse it)."""
+    import jaxopt  # archived upstream: imported only for this bounded solver
+
+    max_steps, rtol, atol = opts
+
+    def rows(x, a):
+        return rows_x(spec, x, *dyn, a)
+
+    def obj(x, a):
+        r = rows(x, a)
+        return 0.5 * jnp.sum(r * r)
+
+    # The gradient tolerance is relative to the largest gradient the residuals could give
+    # at the start, max_j |J_j| |r| (≥ |g0|): relative to |g0| alone it is out of reach
+    # when the start is already the optimum (g0 ≈ 0, e.g. the second round of fit_problem
+    # with white noise), and the solver ran to max_steps and reported no convergence.
+    g0 = jax.grad(obj)(x0, args)
+    r0 = rows(x0, args)
+    j0 = jax.jacfwd(rows)(x0, args)
+    g_scale = jnp.maximum(
+        jnp.max(jnp.abs(g0)), jnp.max(jnp.linalg.norm(j0, axis=0)) * jnp.linalg.norm(r0)
+    )
+    tol = jnp.maximum(atol, rtol * g_scale)
+    solver = jaxopt.LBFGSB(fun=obj, maxiter=max_steps, tol=tol)
+    res = solver.run(x0, bounds=bounds, a=args)
+    return res.params, res.state.iter_num, res.state.error, tol
+
+
 def _solve_lbfgsb(problem: _Problem, z0, args, *, max_steps, rtol, atol):
     try:
-        import jaxopt  # archived upstream: imported only for this bounded solver
+        import jaxopt  # noqa: F401  (archived upstream: imported only for this solver)
     except ImportError as err:  # pragma: no cover - jaxopt is a core dependency
         raise ImportError("method='lbfgsb' needs jaxopt (pip install jaxopt)") from err
     space = problem.space
@@ -319,33 +350,14 @@ def _solve_lbfgsb(problem: _Problem, z0, args, *, max_steps, rtol, atol):
         [jnp.inf if space.params[n].upper is None else space.params[n].upper for n in space.free]
     )
     x0 = space.free_vector(space.to_values(z0))
-
-    def obj(x, a):
-        r = problem.rows_x(x, a)
-        return 0.5 * jnp.sum(r * r)
-
-    g0 = jax.grad(obj)(x0, args)
-    # The gradient tolerance is relative to the largest gradient the residuals could give
-    # at the start, max_j |J_j| |r| (≥ |g0|): relative to |g0| alone it is out of reach
-    # when the start is already the optimum (g0 ≈ 0, e.g. the second round of fit_problem
-    # with white noise), and the solver ran to max_steps and reported no convergence.
-    r0 = problem.rows_x(x0, args)
-    j0 = jax.jacfwd(problem.rows_x)(x0, args)
-    g_scale = max(
-        float(jnp.max(jnp.abs(g0))),
-        float(jnp.max(jnp.linalg.norm(j0, axis=0)) * jnp.linalg.norm(r0)),
-    )
-    tol = float(max(atol, rtol * g_scale))
-    solver = jaxopt.LBFGSB(fun=obj, maxiter=max_steps, tol=tol)
-    res = solver.run(x0, bounds=(lo, hi), a=args)
-    x = res.params
+    opts = (int(max_steps), float(rtol), float(atol))
+    x, n_iter, err, tol = _lbfgsb_jit(problem.spec, opts, x0, (lo, hi), problem.dyn, args)
     # back to the unconstrained space, nudging points exactly on a bound just inside it
     span = jnp.where(jnp.isfinite(hi - lo), hi - lo, jnp.maximum(jnp.abs(x), 1.0))
     eps = 1e-12 * span
     x_in = jnp.clip(x, lo + eps, hi - eps)
     z = space.to_unconstrained({n: x_in[i] for i, n in enumerate(space.free)})
-    n_iter = int(res.state.iter_num)
-    err = float(res.state.error)
+    n_iter, err, tol = int(n_iter), float(err), float(tol)
     # the status from jaxopt's state: the stopping test met, the iteration limit, or a stop
     # before either (a failed line search)
     if bool(err <= tol) and n_iter < max_steps:
