@@ -39,3 +39,16 @@ def check_result_schema():
         )
 
     return check
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """After each test module, drop JAX's compiled programs: a worker of the full suite
+    otherwise keeps every program the suite compiled. Measured on tests/models in one
+    process: peak RSS 4.1 GB kept, 1.5 GB released per module (and no slower); in the full
+    suite a worker kept growing past 6 GB."""
+    yield
+    import gc
+
+    jax.clear_caches()
+    gc.collect()
