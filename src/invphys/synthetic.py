@@ -190,7 +190,7 @@ def synthetic_video(
         f = (f - f.min()) / max(np.ptp(f), 1e-12)
         truth[k] = lo + (hi - lo) * f
     truth["heat_capacity"] = np.full((ny, nx), material_heat_capacity(material, thickness))
-    model = ThermalModel(conduction="interior_node", newton_iterations=4)
+    model = ThermalModel(conduction="interior_node")
     sim = jax.jit(
         jax.vmap(lambda p, d: model.simulate(p, d, time_step).surface_temperature, (0, None))
     )

@@ -115,11 +115,11 @@ def thermal_model(run: Run, albedo_model: str = "constant") -> ThermalModel:
         slab_thickness=m.slab_thickness,
         slab_n_cells=m.slab_n_cells,
         spin_up=m.spin_up,
-        # Four Newton iterations from the previous step's T_s reach rounding level on
-        # 1-10 min steps (the 150-450 K bracket safeguards the rest); fitting re-runs the
-        # model thousands of times, so this is the hot path. The workflow checks the
-        # energy residual of the final simulation and warns above 1e-6 W m-2.
-        newton_iterations=4,
+        # The model's default Newton solve (three iterations from the previous step's
+        # T_s, more only where a step is still above 1e-5 K: within 5e-11 K of the root
+        # on 90 s to 10 min steps, BENCHMARKS.md); fitting re-runs the model thousands of
+        # times, so this is the hot path. The workflow checks the energy residual of the
+        # final simulation and warns above 1e-6 W m-2.
     )
 
 

@@ -355,7 +355,8 @@ def fit_pixels(
         the sky's brightness temperature reflected).
     model
         A :class:`~invphys.models.thermal.ThermalModel`; default
-        ``ThermalModel(conduction="interior_node", newton_iterations=4)``.
+        ``ThermalModel(conduction="interior_node")`` (its default Newton solve: three
+        iterations a step, more only where a step is still large).
     mask
         ``(ny, nx)`` bool, True for the pixels to fit (default all).
     saturation
@@ -418,7 +419,7 @@ def fit_pixels(
     >>> t = np.arange(n) * 1800.0
     >>> sw = np.clip(600 * np.sin(2 * np.pi * (t / 86400 - 0.25)), 0, None)
     >>> drv = Drivers(sw, np.full(n, 280.0), np.full(n, 275.0), np.full(n, 2.0))
-    >>> model = ThermalModel(conduction="interior_node", newton_iterations=4)
+    >>> model = ThermalModel(conduction="interior_node")
     >>> truth = {"albedo": 0.3, "emissivity": 0.9, "r_value": 0.2,
     ...          "heat_capacity": 2e5, "interior_temperature_initial": 278.0}
     >>> ts = np.asarray(model.simulate(truth, drv, 1800.0).surface_temperature)
@@ -468,9 +469,7 @@ def fit_pixels(
         drivers, observation, time_step, sensor, dtype, chunk_size
     )
     n, ny, nx = obs.shape
-    model = (
-        ThermalModel(conduction="interior_node", newton_iterations=4) if model is None else model
-    )
+    model = ThermalModel(conduction="interior_node") if model is None else model
     sen = _sensor_object(sensor, band, reflected_temperature)
     fields, drv = _stack_drivers(drivers, dtype)
     residual = _residual_fn(model, sen, dtype, fields)

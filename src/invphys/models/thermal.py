@@ -16,7 +16,8 @@ Contents:
 
 - :func:`energy_balance_residual` — absorbed minus lost, for given fluxes;
 - :func:`latent_heat_flux` — the bulk latent-heat flux of §6 (moisture availability β);
-- :func:`solve_surface_temperature` — a fixed-count safeguarded Newton solve of any
+- :func:`solve_surface_temperature` — a safeguarded Newton solve (a fixed count, then more
+  only while the steps are large) of any
   monotone scalar balance, differentiated by the implicit-function theorem
   (:func:`jax.custom_jvp`), not by unrolling;
 - :class:`Drivers`, :class:`ThermalResult`, :class:`ThermalModel` — the configured model
@@ -446,11 +447,12 @@ def surface_albedo(
 # ---------------------------------------------------------------------------------------
 
 
-def _newton(residual, bracket, iterations, x0, args):
+def _newton(residual, bracket, iterations, x0, args, tail=(0, 0.0)):
     lo0, hi0 = bracket
+    extra, tolerance = tail
     value_and_slope = jax.value_and_grad(residual)
 
-    def body(_, carry):
+    def body(carry):
         x, lo, hi = carry
         f, df = value_and_slope(x, args)
         # The residual decreases with x: f > 0 means the root lies above x.
@@ -464,20 +466,36 @@ def _newton(residual, bracket, iterations, x0, args):
     x0 = jnp.clip(_f(x0), lo0, hi0)
     lo = jnp.full_like(x0, lo0)
     hi = jnp.full_like(x0, hi0)
-    x, _, _ = jax.lax.fori_loop(0, iterations, body, (x0, lo, hi))
+    if extra == 0:
+        x, _, _ = jax.lax.fori_loop(0, iterations, lambda _, c: body(c), (x0, lo, hi))
+        return x
+    carry = jax.lax.fori_loop(0, iterations - 1, lambda _, c: body(c), (x0, lo, hi))
+    # The last fixed iteration, then up to ``extra`` more while the step was larger than
+    # the tolerance (under vmap: while any lane's was).
+    carry = (*body(carry), carry[0], 0)
+
+    def more(c):
+        x, _, _, x_prev, k = c
+        return (k < extra) & (jnp.abs(x - x_prev) > tolerance)
+
+    def step(c):
+        x, lo, hi, _, k = c
+        return (*body((x, lo, hi)), x, k + 1)
+
+    x, *_ = jax.lax.while_loop(more, step, carry)
     return x
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
-def _solve(residual, bracket, iterations, x0, args):
-    return _newton(residual, bracket, iterations, x0, args)
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2, 5))
+def _solve(residual, bracket, iterations, x0, args, tail):
+    return _newton(residual, bracket, iterations, x0, args, tail)
 
 
 @_solve.defjvp
-def _solve_jvp(residual, bracket, iterations, primals, tangents):
+def _solve_jvp(residual, bracket, iterations, tail, primals, tangents):
     x0, args = primals
     _, dargs = tangents
-    x = _newton(residual, bracket, iterations, x0, args)
+    x = _newton(residual, bracket, iterations, x0, args, tail)
     df_dx = jax.grad(residual)(x, args)
     _, df_dargs = jax.jvp(lambda a: residual(x, a), (args,), (dargs,))
     return x, -df_dargs / df_dx  # implicit-function theorem; the guess x0 has no effect
@@ -490,6 +508,8 @@ def solve_surface_temperature(
     *,
     bracket: tuple[float, float] = (150.0, 450.0),
     iterations: int = 8,
+    extra_iterations: int = 0,
+    tolerance: float = 1e-5,
 ) -> Array:
     r"""Root of a monotonically decreasing scalar balance, with implicit differentiation.
 
@@ -507,7 +527,15 @@ def solve_surface_temperature(
         ``(lower, upper)`` with f(lower) > 0 > f(upper); the default 150–450 K holds for
         every terrestrial surface. [K]
     iterations
-        Fixed iteration count (jit-friendly; no data-dependent loop). [1]
+        Iterations always made (a fixed count: no data-dependent loop). [1]
+    extra_iterations
+        At most this many more, made only while the last Newton step was larger than
+        ``tolerance`` (under :func:`jax.vmap`: while any root's was). 0: none, the count
+        is fixed. [1]
+    tolerance
+        Step size below which the extra iterations stop. After a step of size δ a Newton
+        iterate is within about C δ² of the root (C = |f″/2f′|, measured 0.1–0.3 K⁻¹ for
+        the surface energy balance), so 1e-5 K leaves ≲ 1e-10 K. [K]
 
     Returns
     -------
@@ -519,8 +547,12 @@ def solve_surface_temperature(
     -----
     Newton's method safeguarded by a bracket: each iterate narrows [lower, upper] by the
     sign of f, and a Newton step that leaves the bracket is replaced by bisection. From
-    the previous step's T_s Newton converges quadratically: six to eight iterations reach
-    rounding level. Check the residual of the result if the guess may be far off.
+    the previous step's T_s Newton converges quadratically: on SURFRAD drivers four
+    iterations are within 6e-12 K of the root at 90-120 s steps, but leave up to 9e-8 K
+    after a gap in the drivers or at 10-min steps and 3e-4 K from a first guess 20 K off,
+    which need five or six (BENCHMARKS.md, "Per Newton iteration"); ``extra_iterations``
+    adds those only where they are needed. Check the residual of the result if the guess
+    may be far off.
 
     References
     ----------
@@ -536,7 +568,13 @@ def solve_surface_temperature(
     lo, hi = (float(b) for b in bracket)
     if not lo < hi:
         raise ValueError(f"bracket must be (lower, upper) with lower < upper; got {bracket!r}")
-    return _solve(residual, (lo, hi), int(iterations), _f(initial_guess), args)
+    if iterations < 1 or extra_iterations < 0:
+        raise ValueError(
+            f"iterations must be >= 1 and extra_iterations >= 0; got {iterations!r}, "
+            f"{extra_iterations!r}"
+        )
+    tail = (int(extra_iterations), float(tolerance))
+    return _solve(residual, (lo, hi), int(iterations), _f(initial_guess), args, tail)
 
 
 # ---------------------------------------------------------------------------------------
@@ -715,7 +753,15 @@ class ThermalModel(eqx.Module):
     air
         Air properties for the flat plate: ``"constant"`` (300 K) or ``"sutherland"``.
     newton_iterations
-        Fixed Newton iterations per step (from the previous step's T_s). [1]
+        Newton iterations made on every step, from the previous step's T_s. [1]
+    newton_extra_iterations, newton_tolerance
+        After them, up to ``newton_extra_iterations`` more while the last Newton step
+        exceeded ``newton_tolerance`` [K] (under :func:`jax.vmap`: in any lane), so that a
+        step after a gap in the drivers, a long step or a first guess far off still
+        converges. The defaults (3, 9, 1e-5 K) agree with a 12-iteration solve to
+        ≲ 5e-11 K on SURFRAD drivers at 90 s to 10 min steps, after gaps and from a first
+        guess 20 K off (BENCHMARKS.md, "Per Newton iteration"); 0 extra iterations make
+        the count fixed. [1], [K]
     bracket
         Safeguard bracket of the solve. [K]
     period
@@ -761,7 +807,9 @@ class ThermalModel(eqx.Module):
     characteristic_length: float = eqx.field(default=1.0, static=True)
     free_convection_length: float | None = eqx.field(default=None, static=True)
     air: str = eqx.field(default="constant", static=True)
-    newton_iterations: int = eqx.field(default=6, static=True)
+    newton_iterations: int = eqx.field(default=3, static=True)
+    newton_extra_iterations: int = eqx.field(default=9, static=True)
+    newton_tolerance: float = eqx.field(default=1e-5, static=True)
     bracket: tuple[float, float] = eqx.field(default=(150.0, 450.0), static=True)
     period: float = eqx.field(default=DIURNAL_PERIOD, static=True)
     slab_bottom: str = eqx.field(default="adiabatic", static=True)
@@ -804,6 +852,12 @@ class ThermalModel(eqx.Module):
             raise ValueError(f"spin_up_iterations must be >= 1; got {self.spin_up_iterations!r}")
         if self.newton_iterations < 1:
             raise ValueError(f"newton_iterations must be >= 1; got {self.newton_iterations!r}")
+        if self.newton_extra_iterations < 0:
+            raise ValueError(
+                f"newton_extra_iterations must be >= 0; got {self.newton_extra_iterations!r}"
+            )
+        if not self.newton_tolerance > 0:
+            raise ValueError(f"newton_tolerance must be > 0 [K]; got {self.newton_tolerance!r}")
         if self.slab_thickness is not None and self.slab_thickness <= 0:
             raise ValueError(f"slab_thickness must be positive [m]; got {self.slab_thickness!r}")
         self._convection = self._resolve_convection()
@@ -994,7 +1048,8 @@ class ThermalModel(eqx.Module):
         affine in T_s from the state left by step i − 1 (initial state: the params);
         T_s,i solves the balance (:func:`solve_surface_temperature`, ``newton_iterations``
         iterations from T_s,i−1, the first from ``surface_temperature_initial`` or the
-        first air temperature); the state then advances with T_s,i held over the step
+        first air temperature, then up to ``newton_extra_iterations`` more while a step
+        exceeds ``newton_tolerance``); the state then advances with T_s,i held over the step
         (exact exponential for the nodes, backward Euler for the slab). Checks on
         concrete values raise :class:`ValueError` (including NaN or infinite drivers:
         bridge or drop gaps first); under ``jit`` only the shape and name checks run (they
@@ -1111,6 +1166,8 @@ class ThermalModel(eqx.Module):
                 a,
                 bracket=self.bracket,
                 iterations=self.newton_iterations,
+                extra_iterations=self.newton_extra_iterations,
+                tolerance=self.newton_tolerance,
             )
             h, emitted, conv, cd_flux, latent, storage, res = self._fluxes(Ts, a)
             state = cond.advance(state, Ts, constants, xc)
