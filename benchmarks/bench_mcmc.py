@@ -70,7 +70,9 @@ from invphys.models.thermal import Drivers, ThermalModel  # noqa: E402
 DT = 120.0  # s
 NOISE = 3.0  # W m-2
 WALKERS, ENSEMBLES = 32, 4
-NEWTON = 6  # ThermalModel's default newton_iterations
+# ThermalModel's default Newton solve, repeated by the ports: NEWTON iterations a step, then
+# up to NEWTON_EXTRA more while the last step exceeded NEWTON_TOL [K] (vectorised: in any walker)
+NEWTON, NEWTON_EXTRA, NEWTON_TOL = 3, 9, 1e-5
 BRACKET = (150.0, 450.0)
 U0, EPS_DT, LENGTH = 0.1, 0.1, 1.0  # wind_speed_floor, temperature_difference_floor, L
 
@@ -168,7 +170,8 @@ def np_surface_temperature_one(x):
         base = (1.0 - a) * sw[i] + eps * lw[i] + g * phi * tint
         x = min(max(ts, lo0), hi0)
         lo, hi = lo0, hi0
-        for _ in range(NEWTON):
+        for it in range(NEWTON + NEWTON_EXTRA):
+            x_old = x
             dT = x - tai
             q = dT * dT + EPS_DT * EPS_DT
             free = 1.7 * q ** (1.0 / 6.0)
@@ -183,6 +186,8 @@ def np_surface_temperature_one(x):
             xn = x - f / (df if df != 0 else -1.0)
             ok = lo <= xn <= hi and math.isfinite(xn)
             x = x if f == 0 else (xn if ok else 0.5 * (lo + hi))
+            if it + 1 >= NEWTON and not abs(x - x_old) > NEWTON_TOL:
+                break
         ts = x
         out[i] = ts
         tint = ts + (tint - ts) * decay  # interior_node_update
@@ -218,7 +223,9 @@ def np_surface_temperature_vec(x):
         xx = np.clip(ts, lo0, hi0)
         lo = np.full(m, lo0)
         hi = np.full(m, hi0)
-        for _ in range(NEWTON):
+        active = np.ones(m, bool)
+        for it in range(NEWTON + NEWTON_EXTRA):
+            x_old = xx
             dT = xx - tai
             q = dT * dT + EPS_DT * EPS_DT
             h = scale * (1.7 * q ** (1.0 / 6.0) + forced)
@@ -232,6 +239,11 @@ def np_surface_temperature_vec(x):
                 xn = xx - f / np.where(df == 0, -1.0, df)
             ok = (xn >= lo) & (xn <= hi) & np.isfinite(xn)
             xx = np.where(f == 0, xx, np.where(ok, xn, 0.5 * (lo + hi)))
+            if it + 1 >= NEWTON:
+                xx = np.where(active, xx, x_old)  # as JAX's vmapped loop: done walkers kept
+                active = active & (np.abs(xx - x_old) > NEWTON_TOL)
+                if not active.any():
+                    break
         ts = xx
         out[:, i] = ts
         tint = ts + (tint - ts) * decay

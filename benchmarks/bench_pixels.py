@@ -28,7 +28,7 @@ stack itself included) and ru_maxrss of the whole process.
 
 Workload: 760 steps of 1.5 min (19 h) of the SURFRAD Alamosa day (2016-01-01 00:00 UTC on;
 the 1-min records linearly interpolated to the 90-s step, not repeated), a synthetic video
-from invphys's own ThermalModel(conduction="interior_node", newton_iterations=4, flat-plate
+from invphys's own ThermalModel(conduction="interior_node", flat-plate
 convection with the measured wind) with smooth known maps of the four free parameters
 (albedo, emissivity, interior-node R, initial interior temperature; C fixed from the
 concrete preset, 5 cm), Gaussian noise 0.3 K. Every method gets the same noisy data and the
@@ -49,7 +49,7 @@ Methods, each timed warm (compilation excluded, reported separately):
               (B,) arrays, forward-difference Jacobian), on --numpy-pixels pixels.
 
 Same physics (first table): the same maps simulated with ThermalModel(conduction=
-"interior_node", convection="simple", newton_iterations=4) (eq. 16) plus the same noise;
+"interior_node", convection="simple") (eq. 16) plus the same noise;
 fit_pixels with that model against scipy.optimize.least_squares(method="trf") looped over a
 random sample of pixels on python_model_simple (the same equations on Python floats, the
 same safeguarded Newton with the analytic derivative; checked against invphys to < 1e-8 K),
@@ -194,7 +194,7 @@ def _model_fns(v, params):
     from invphys.fit import ParamSpace
     from invphys.models.thermal import ThermalModel
 
-    model = ThermalModel(conduction="interior_node", newton_iterations=4)
+    model = ThermalModel(conduction="interior_node")
     drv = type(v.drivers)(*(None if d is None else jnp.asarray(d) for d in v.drivers))
     space = ParamSpace(params)
     fixed = {k: p.value for k, p in params.items() if p.fixed}
@@ -263,7 +263,10 @@ def run_scipy(v, params, idx):
 
 
 # ------------------------------------------- the same-physics baseline: eq. 16, Python floats
-SIMPLE_MODEL = dict(conduction="interior_node", convection="simple", newton_iterations=4)
+SIMPLE_MODEL = dict(conduction="interior_node", convection="simple")
+# ThermalModel's default Newton solve, which the ports below repeat: NEWTON iterations a step,
+# then up to NEWTON_EXTRA more while the last step exceeded NEWTON_TOL [K]
+NEWTON, NEWTON_EXTRA, NEWTON_TOL = 3, 9, 1e-5
 
 
 def simple_video(v, seed=1):
@@ -290,7 +293,8 @@ def simple_video(v, seed=1):
 def python_model_simple(drivers, time_step):
     """ThermalModel(**SIMPLE_MODEL) for one pixel on Python floats (``math``): eq. 16
     convection (forced part hoisted), the exact-exponential interior node, the same
-    safeguarded Newton (4 iterations from the previous T_s, bracket 150-450 K) with the
+    safeguarded Newton (NEWTON iterations from the previous T_s, then up to NEWTON_EXTRA
+    more while a step exceeds NEWTON_TOL; bracket 150-450 K) with the
     analytic derivative. ``simulate(albedo, emissivity, r_value, heat_capacity, t_int0)``
     -> (n,) T_s [K]."""
     from invphys.constants import STEFAN_BOLTZMANN as SIGMA
@@ -315,7 +319,8 @@ def python_model_simple(drivers, time_step):
             base = (1.0 - albedo) * sw[i] + emissivity * lw[i] + g1 * tint
             x = min(max(ts, 150.0), 450.0)
             lo, hi = 150.0, 450.0
-            for _ in range(4):
+            for it in range(NEWTON + NEWTON_EXTRA):
+                x_old = x
                 d = x - tai
                 q = d * d + eps2
                 q6 = q ** (1.0 / 6.0)
@@ -330,6 +335,8 @@ def python_model_simple(drivers, time_step):
                 xn = x - f / (df if df != 0 else -1.0)
                 if f != 0:
                     x = xn if lo <= xn <= hi and math.isfinite(xn) else 0.5 * (lo + hi)
+                if it + 1 >= NEWTON and not abs(x - x_old) > NEWTON_TOL:
+                    break
             ts = x
             out[i] = ts
             tint = ts + (tint - ts) * decay
@@ -462,11 +469,12 @@ def float32_check(a):
 
 # ------------------------------------------------------------------ the model in NumPy
 def numpy_model(drivers, time_step):
-    """ThermalModel(conduction="interior_node", newton_iterations=4, flat-plate convection,
+    """ThermalModel(conduction="interior_node", flat-plate convection,
     constant air properties, L = 1 m) written in NumPy, vectorised over pixels: returns
     ``simulate(albedo, emissivity, r_value, heat_capacity, t_int0) -> (B, n)`` T_s [K].
     The same equations as invphys.models (docs/physics.md §4–6); Newton's slope by a central
-    difference (0.01 K) instead of autodiff, same bracket safeguard and iteration count."""
+    difference (0.01 K) instead of autodiff, same bracket safeguard and iterations (NEWTON,
+    then while any pixel's step exceeds NEWTON_TOL, at most NEWTON_EXTRA more)."""
     from scipy.constants import g as G
 
     from invphys.constants import STEFAN_BOLTZMANN as SIGMA
@@ -523,7 +531,8 @@ def numpy_model(drivers, time_step):
             x = np.clip(np.where(np.isfinite(ts), ts, ta[i]), 150.0, 450.0)
             lo = np.full(b, 150.0)
             hi = np.full(b, 450.0)
-            for _ in range(4):
+            for it in range(NEWTON + NEWTON_EXTRA):
+                x_old = x
                 fx = f(x)
                 df = (f(x + 0.005) - f(x - 0.005)) / 0.01
                 lo = np.where(fx > 0, x, lo)
@@ -531,6 +540,8 @@ def numpy_model(drivers, time_step):
                 xn = x - fx / np.where(df == 0, -1.0, df)
                 ok = (xn >= lo) & (xn <= hi) & np.isfinite(xn)
                 x = np.where(fx == 0, x, np.where(ok, xn, 0.5 * (lo + hi)))
+                if it + 1 >= NEWTON and not np.any(np.abs(x - x_old) > NEWTON_TOL):
+                    break
             ts = x
             tint = ts + (tint - ts) * decay
             out[..., i] = ts
