@@ -15,7 +15,8 @@ step exceeds ``newton_tolerance``, ``newton_extra_iterations=e``), compared on
    free parameters), one CPU device, default chunk; warm (each configuration fitted once
    before the timed rounds).
 
-For each: the kernels of the compiled program's loop bodies (HLO instructions other than
+Defaults: 6 (the model's old default), 4 and 3+9 (the new one) for 1; 4 (fit_pixels' old
+default) and 3+9 for 2. For each: the kernels of the compiled program's loop bodies (HLO instructions other than
 parameters, tuples, constants and bitcasts in each while body: the time scan's body and the
 Newton loops inside it), then rounds in which every configuration runs in turn (so a change
 of the machine's load hits all alike): the median wall and CPU (``time.process_time``)
@@ -102,6 +103,17 @@ def print_rounds(wall, cpu, unit=1e3, name="ms"):
         )
 
 
+def extra_steps(make_fn, args, label, tolerance=1e-5):
+    """The share of steps on which the default solve (3, then more while a step exceeds
+    ``tolerance``) iterates a 4th time under vmap: the step of the 3rd iteration, |T_s(3) -
+    T_s(2)| with fixed counts, above the tolerance in some lane (estimated on the two
+    fixed-count trajectories, which agree to well below the tolerance)."""
+    t2 = np.asarray(make_fn(2)(args)[1])
+    t3 = np.asarray(make_fn(3)(args)[1])
+    share = np.mean(np.max(np.abs(t3 - t2), axis=0) > tolerance)
+    print(f"  steps with a 4th iteration ({label}): {100 * share:.1f} %")
+
+
 def mcmc(configs, n_rounds):
     from invphys.io import read_surfrad
 
@@ -139,6 +151,7 @@ def mcmc(configs, n_rounds):
     print(f"\n1. 64-walker log-probability (eq. 16, 720 steps of 120 s); load {load()}")
     for c, f in fns.items():
         report_kernels(c, f, walkers)
+    extra_steps(lambda k: make(str(k)), walkers, "64 walkers")
     ref = np.asarray(fns[configs[0]](walkers)[1])
     for c, f in fns.items():
         lp, ts = f(walkers)
@@ -162,6 +175,27 @@ def pixels(configs, n_rounds, n_pixels):
     )
     params = video_params(v)
     fns, maps = {}, {}
+    drv = Drivers(*(None if x is None else jnp.asarray(x) for x in v.drivers))
+    lanes = {k: jnp.asarray(np.asarray(t).reshape(-1)[:256]) for k, t in v.truth.items()}
+
+    def jac_fn(cfg):
+        model = ThermalModel(conduction="interior_node", **parse(str(cfg)))
+
+        def sim(p):
+            return model.simulate(p, drv, v.time_step).surface_temperature
+
+        def both(p):
+            free = {k: p[k] for k in ("albedo", "emissivity", "r_value")}
+            rest = {k: x for k, x in p.items() if k not in free}
+            jac = jax.jacfwd(lambda f: sim({**rest, **f}))(free)
+            return jac, sim(p)
+
+        return jax.jit(jax.vmap(both))
+
+    print("  the vmapped forward-mode Jacobian of one simulation, 256 lanes (as fit_pixels):")
+    for c in configs:
+        report_kernels(c, jac_fn(c), lanes)
+    extra_steps(jac_fn, lanes, "256 pixels")
     for c in configs:
         model = ThermalModel(conduction="interior_node", **parse(c))
         fns[c] = lambda m=model: fit_pixels(
@@ -197,8 +231,8 @@ def pixels(configs, n_rounds, n_pixels):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mcmc-configs", default="6,4,3+9,4+8")
-    ap.add_argument("--pixel-configs", default="4,3+9,3")
+    ap.add_argument("--mcmc-configs", default="6,4,3+9")
+    ap.add_argument("--pixel-configs", default="4,3+9")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--pixels", type=int, default=1024)
     ap.add_argument("--no-mcmc", action="store_true")
