@@ -17,9 +17,8 @@ Contents:
 - :func:`energy_balance_residual` — absorbed minus lost, for given fluxes;
 - :func:`latent_heat_flux` — the bulk latent-heat flux of §6 (moisture availability β);
 - :func:`solve_surface_temperature` — a safeguarded Newton solve (a fixed count, then more
-  only while the steps are large) of any
-  monotone scalar balance, differentiated by the implicit-function theorem
-  (:func:`jax.custom_jvp`), not by unrolling;
+  only while the steps are large) of any monotone scalar balance, differentiated by the
+  implicit-function theorem (:func:`jax.custom_jvp`), not by unrolling;
 - :class:`Drivers`, :class:`ThermalResult`, :class:`ThermalModel` — the configured model
   (static choices) and its :meth:`ThermalModel.simulate` (:func:`jax.lax.scan` over time;
   batch surfaces or pixels with :func:`jax.vmap`), and the plain-function form
@@ -548,11 +547,11 @@ def solve_surface_temperature(
     Newton's method safeguarded by a bracket: each iterate narrows [lower, upper] by the
     sign of f, and a Newton step that leaves the bracket is replaced by bisection. From
     the previous step's T_s Newton converges quadratically: on SURFRAD drivers four
-    iterations are within 6e-12 K of the root at 90-120 s steps, but leave up to 9e-8 K
-    after a gap in the drivers or at 10-min steps and 3e-4 K from a first guess 20 K off,
-    which need five or six (BENCHMARKS.md, "Per Newton iteration"); ``extra_iterations``
-    adds those only where they are needed. Check the residual of the result if the guess
-    may be far off.
+    iterations are within 4e-12 K of the root at 90-120 s steps, but leave up to 3e-7 K
+    after a gap in the drivers, 9e-8 K at 10-min steps and 2e-3 K from a first guess 20 K
+    off, which need five or six (BENCHMARKS.md, "Per Newton iteration");
+    ``extra_iterations`` adds those only where they are needed. Check the residual of the
+    result if the guess may be far off.
 
     References
     ----------
