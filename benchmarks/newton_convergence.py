@@ -127,7 +127,8 @@ def main(argv=None):
             continue
         for conv in ("simple", "flat_plate"):
             base = dict(conduction="interior_node", convection=conv)
-            ref = surface(ThermalModel(**base, newton_iterations=12), params, drivers, dt)
+            ref_model = ThermalModel(**base, newton_iterations=12, newton_extra_iterations=0)
+            ref = surface(ref_model, params, drivers, dt)
             cells = []
             for k in ks:
                 n, _, e = k.partition("+")
