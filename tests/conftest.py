@@ -15,6 +15,13 @@ import pytest  # noqa: E402
 
 REFERENCE = Path(__file__).resolve().parent / "reference_data"
 
+# ArviZ once per worker, through invphys' import (which survives the race of two xdist
+# workers writing ArviZ's once-a-day stamp file at the same moment); the test modules'
+# own ``import arviz`` then finds it in sys.modules.
+from invphys.fit._diagnostics import _arviz  # noqa: E402
+
+_arviz()
+
 
 @pytest.fixture(scope="session")
 def reference_dir() -> Path:

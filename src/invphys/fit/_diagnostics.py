@@ -46,11 +46,29 @@ ESS_MIN = 400.0
 
 
 def _arviz():
-    """Import ArviZ quietly (0.x warns about its coming refactor on import)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        import arviz as az
-    return az
+    """Import ArviZ quietly (0.x warns about its coming refactor on import).
+
+    ArviZ 0.x writes a once-a-day stamp file on its first import of the day (a temporary
+    file, then a rename); two processes importing it at that moment race, and the loser's
+    import fails with ``FileNotFoundError``. The import is tried again then: the stamp is
+    written by the other process, and the failed import left nothing in ``sys.modules``.
+    """
+    for attempt in range(3):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                import arviz as az
+            return az
+        except OSError:
+            if attempt == 2:
+                raise
+            import sys
+            import time
+
+            for name in [m for m in sys.modules if m == "arviz" or m.startswith("arviz.")]:
+                del sys.modules[name]
+            time.sleep(0.1)
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def _quiet(fn, *a, **k):
