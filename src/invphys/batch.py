@@ -101,10 +101,22 @@ def fit_one(
     seed: int | None = None,
     force: bool = False,
 ) -> BatchRow:
-    """Fit one run file into ``folder`` (runs on a Dask worker; never raises)."""
+    """Fit one run file into ``folder`` (runs on a Dask worker; never raises).
+
+    The compiled programs of the fit are dropped when it ends (``jax.clear_caches``): the
+    next run file's problem is another program, and a worker that kept them all would grow
+    without bound and, after some thousands of them, exhaust the kernel's memory-map limit
+    (``vm.max_map_count``), where XLA's compiler aborts the process."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    try:
+        return _fit_one(run_path, folder, mcmc, seed, force)
+    finally:
+        jax.clear_caches()
+
+
+def _fit_one(run_path: str, folder: str, mcmc, seed, force) -> BatchRow:
     t0 = time.perf_counter()
     from .build import load_run
     from .io import InputError
