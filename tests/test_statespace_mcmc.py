@@ -133,7 +133,8 @@ def test_the_smoothed_band_carries_the_parameters_uncertainty(tmp_path):
 
     (tmp_path / "run.toml").write_text(small_run_text())
     problem = build_state_space_problem(load_run(tmp_path / "run.toml"))
-    fit = fit_state_space(problem)
+    fit = fit_state_space(problem, intervals="laplace")
+    assert fit.interval_method == "laplace" and fit.nested is None
     series = state_space_series(problem, fit.values, fit)
     plug = series["interior_smoothed_sd_given_parameters"]
     total = series["interior_smoothed_sd"]
@@ -153,3 +154,41 @@ def test_the_smoothed_band_carries_the_parameters_uncertainty(tmp_path):
     assert np.all(total >= plug)
     np.testing.assert_allclose(total**2, expected, rtol=1e-5, atol=1e-10)
     assert np.any(total > 1.01 * plug)  # e.g. the initial interior temperature is fitted
+
+
+def test_the_nested_laplace_band_is_the_mixture_of_the_nodes_bands(tmp_path):
+    """With the default nested Laplace, interior_smoothed_sd² equals
+    Σ_j w_j (P_j + J_j C_j J_jᵀ + (m_j − m)²): node j's plug-in variance P_j, its
+    conditional covariance C_j through J_j = ∂m_k|n/∂z at its conditional mode by central
+    differences of the smoother, and its mean's offset from the best fit's m."""
+    from invphys.fit import ParamSpace, fit_state_space, state_space_series
+
+    (tmp_path / "run.toml").write_text(small_run_text())
+    problem = build_state_space_problem(load_run(tmp_path / "run.toml"))
+    fit = fit_state_space(problem)
+    assert fit.interval_method == "nested_laplace" and fit.nested is not None
+    series = state_space_series(problem, fit.values, fit)
+    space = ParamSpace(problem.params)
+
+    def smoothed(zz):
+        values = space.to_values(jnp.asarray(zz))
+        i = problem.interior_index(values)
+        s = problem.smooth(values)[1]
+        return np.asarray(s.mean[:, i]), np.asarray(s.cov[:, i, i])
+
+    m = smoothed(np.asarray(fit.unconstrained, dtype=float))[0]
+    h = 1e-5
+    var = np.zeros_like(m)
+    nl = fit.nested
+    for zj, cj, wj in zip(nl.modes, nl.covariance, nl.weights, strict=True):
+        mj, pj = smoothed(zj)
+        jac = np.stack(
+            [
+                (smoothed(zj + h * e)[0] - smoothed(zj - h * e)[0]) / (2 * h)
+                for e in np.eye(zj.size)
+            ],
+            axis=1,
+        )
+        var += wj * (pj + np.einsum("ki,ij,kj->k", jac, cj, jac) + (mj - m) ** 2)
+    np.testing.assert_allclose(series["interior_smoothed_sd"] ** 2, var, rtol=1e-5, atol=1e-10)
+    assert np.all(series["interior_smoothed_sd"] >= series["interior_smoothed_sd_given_parameters"])

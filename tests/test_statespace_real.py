@@ -42,6 +42,8 @@ def demo_result(tmp_path_factory):
 def test_demo_likelihood_is_labelled_the_ekf_approximation(demo_result):
     result = json.loads((demo_result / "result.json").read_text())
     assert result["fit"]["log_likelihood_kind"] == "EKF approximation"
+    # the demo's one process-noise intensity: the intervals are the nested Laplace's
+    assert result["fit"]["interval_method"] == "nested_laplace"
 
 
 @pytest.mark.xfail(

@@ -27,7 +27,9 @@ from invphys.fit._statespace import (
     StateSpaceProblem,
     _negative_log_posterior,
     innovation_diagnostics,
+    nested_laplace,
     smoothed_interior,
+    smoothed_interior_nested,
 )
 from invphys.report._statespace import state_space_verdicts
 
@@ -96,10 +98,12 @@ def simulate(ss, key, n, sigma, dt):
     return xs, ys + sigma * jax.random.normal(k2, ys.shape)
 
 
-def fit_replicates(scene, n, dt, ys, params, *, max_steps=400):
+def fit_replicates(scene, n, dt, ys, params, *, max_steps=400, nested=True):
     """BFGS from the ``params``' values on every replicate's data ``ys`` (R, n), the
     Hessian, the smoothed interior band (plug-in and with the parameters' uncertainty)
-    and the standardised innovations; one compiled, vmapped call each."""
+    and the standardised innovations; with ``nested``, the library's nested Laplace over
+    q (:func:`~invphys.fit._statespace.nested_laplace`, what ``fit_state_space`` reports
+    by default) and its band; one compiled, vmapped call each."""
     space = ParamSpace(params)
     obs = [Observation("uw_ir", np.zeros(n), unit="W m-2", noise="white")]
     prob = StateSpaceProblem(lambda v: sc.state_space(scene, v), params, obs, dt)
@@ -139,7 +143,23 @@ def fit_replicates(scene, n, dt, ys, params, *, max_steps=400):
         return m, sd_plug, sd_tot, innov
 
     m, sd_plug, sd_tot, innov = jax.jit(jax.vmap(band))(z, jnp.nan_to_num(cov), ys)
+    extra = {}
+    if nested:
+        (iq,) = (i for i, name in enumerate(space.free) if name.startswith("process_noise_"))
+
+        def nested_one(z, h, y):
+            nl = nested_laplace(nlp, z, h, iq, y)
+            prob.y = y
+            _, sd = smoothed_interior_nested(prob, space, z, nl.modes, nl.covariance, nl.weights)
+            return nl, sd
+
+        nl, sd_nested = jax.jit(jax.vmap(nested_one))(z, jnp.asarray(h), ys)
+        extra = {
+            "nested": jax.tree_util.tree_map(np.asarray, nl),
+            "sd_nested": np.asarray(sd_nested),
+        }
     return SimpleNamespace(
+        **extra,
         space=space,
         z=np.asarray(z),
         hess=h,
@@ -156,8 +176,10 @@ def fit_replicates(scene, n, dt, ys, params, *, max_steps=400):
 
 
 def intervals(fits, params) -> dict[str, np.ndarray]:
-    """Per free parameter the (R, 2) 90 % Laplace intervals, z ± 1.645 sd_z mapped back
-    (NaN where the Hessian is not positive definite), and the (R,) estimates."""
+    """Per free parameter the (R, 2) 90 % intervals the library reports (the nested
+    Laplace's when ``fits`` has them, mapped back through the transform; NaN where the
+    Hessian is not positive definite), the joint Laplace's, z ± 1.645 sd_z mapped back,
+    under ``name + ":laplace"``, and the (R,) estimates."""
     space = fits.space
     out = {}
     for i, name in enumerate(space.free):
@@ -166,7 +188,14 @@ def intervals(fits, params) -> dict[str, np.ndarray]:
         z = fits.z[:, i]
         lo = np.asarray(p.from_unconstrained(jnp.asarray(z - Z90 * sd)))
         hi = np.asarray(p.from_unconstrained(jnp.asarray(z + Z90 * sd)))
-        out[name] = np.stack([lo, hi], axis=1)
+        out[name + ":laplace"] = np.stack([lo, hi], axis=1)
+        out[name] = out[name + ":laplace"]
+        nl = getattr(fits, "nested", None)
+        if nl is not None:
+            lo = np.asarray(p.from_unconstrained(jnp.asarray(nl.lower[:, i])))
+            hi = np.asarray(p.from_unconstrained(jnp.asarray(nl.upper[:, i])))
+            bad = ~fits.pd
+            out[name] = np.where(bad[:, None], np.nan, np.stack([lo, hi], axis=1))
         out[name + ":estimate"] = np.asarray(p.from_unconstrained(jnp.asarray(z)))
     return out
 

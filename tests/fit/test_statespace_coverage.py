@@ -5,18 +5,20 @@ transition, discretised process noise and observation model): the demo's drivers
 Alamosa, 2016-01-01) at 10-min steps (144) and at 5-min steps (288), an interior node with
 q = 0.005 K s^-½, white σ = 1 W m⁻² on LW↑, fixed seeds. Each replicate is fitted (BFGS on
 the library's negative log-posterior of the unconstrained parameters, from the truth) with
-its joint Laplace; all replicates in one vmapped, compiled call.
+its joint Laplace and the library's nested Laplace over log q (``nested_laplace``, the
+intervals and the smoothed band ``fit_state_space`` reports by default); all replicates in
+one vmapped, compiled call.
 
 The targets: the 90 % intervals of albedo, R, initial interior temperature and q cover the
 truth at 85-95 % over 200 replicates (the Monte-Carlo sd of a coverage estimate at 0.90 is
 √(0.9 · 0.1 / 200) = 2.1 %; 100 replicates at 5 min: 3.0 %); albedo ``determined`` in
 ≥ 90 % of them; q recovered at 5- and 10-min steps alike; the smoothed interior band
 (with the parameters' uncertainty) covers the true interior at 85-95 % of the steps.
-Measured (docs/validation.md, "State-space synthetic checks"): convergence, unbiasedness of
-albedo, R, T_int,0, σ, albedo's power and q's recovery at both steps are met (q's 10-min
-coverage, 0.850, at the band's edge); the coverage of albedo, R and T_int,0 and the band's
-are not (strict xfail with the numbers). Two studies, each one vmapped call: 10 min
-225 s at load 8 (598 s at load 15-19), 5 min 334-480 s, on the shared 2-core machine.
+Measured (docs/validation.md, "State-space synthetic checks"): with the nested Laplace
+everything is met at 10-min steps except albedo's coverage (0.835: strict xfail with the
+numbers); the joint Laplace's coverages stay measured beside it. Two studies, each one
+vmapped call (simulation, fits, Hessians, nested Laplace, bands): 10 min 275 s at load
+8-10 on the shared 2-core machine.
 """
 
 from __future__ import annotations
@@ -68,8 +70,8 @@ def study5(tmp_path_factory):
     return _study(tmp_path_factory.mktemp("ss5"), "5min", N_REP_5MIN, 20260417)
 
 
-def _coverage(fits, name):
-    lo, hi = fits.iv[name][:, 0], fits.iv[name][:, 1]
+def _coverage(fits, name, method=""):
+    lo, hi = fits.iv[name + method][:, 0], fits.iv[name + method][:, 1]
     return float(np.mean((lo <= TRUTH[name]) & (TRUTH[name] <= hi)))
 
 
@@ -98,15 +100,14 @@ def test_albedo_is_determined_in_90_percent_of_the_replicates(study10):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="measured 200 replicates: albedo 0.77, R 0.83, T_int,0 0.825, q 0.85, sigma 0.875: "
-    "the posterior is not Gaussian (albedo's Laplace sd scales with the fitted q, and q's "
-    "maximum is biased low); docs/validation.md",
-)
 def test_correct_model_intervals_cover_at_the_nominal_rate(study10):
-    for name in (*FREE, "sigma_uw_ir"):
+    """R, T_int,0, q and σ: the nested Laplace's 90 % intervals cover at 85-95 %."""
+    for name in (
+        "r_value",
+        "interior_temperature_initial",
+        "process_noise_interior",
+        "sigma_uw_ir",
+    ):
         cover = _coverage(study10, name)
         assert 0.85 <= cover <= 0.95, (name, cover)
 
@@ -115,11 +116,31 @@ def test_correct_model_intervals_cover_at_the_nominal_rate(study10):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured 0.82 with the parameters' uncertainty (0.70 plug-in); docs/validation.md",
+    reason="measured 200 replicates: albedo's nested-Laplace interval covers 0.835 (joint "
+    "Laplace 0.770); the misses sit where q-hat is small (q's interval then misses above "
+    "the truth in 12 of the 33); docs/validation.md",
 )
+def test_correct_model_albedo_interval_covers_at_the_nominal_rate(study10):
+    cover = _coverage(study10, "albedo")
+    assert 0.85 <= cover <= 0.95, cover
+
+
+@pytest.mark.slow
+def test_nested_laplace_covers_more_often_than_the_joint_laplace(study10):
+    """Albedo, R and T_int,0: on the same 200 replicates the nested Laplace covers at least
+    6 replicates more than the joint Laplace (it fails if the mixture over q collapses onto
+    the mode's component, which is the joint Laplace's conditional)."""
+    for name in ("albedo", "r_value", "interior_temperature_initial"):
+        nested = _coverage(study10, name)
+        laplace = _coverage(study10, name, ":laplace")
+        assert nested >= laplace + 6 / N_REP, (name, nested, laplace)
+
+
+@pytest.mark.slow
 def test_smoothed_interior_band_covers_the_true_interior(study10):
+    """The reported band (the nested Laplace's mixture, ``smoothed_interior_nested``)."""
     r = study10
-    inside = np.abs(r.m_int - r.interior) <= Z90 * r.sd_total
+    inside = np.abs(r.m_int - r.interior) <= Z90 * r.sd_nested
     assert 0.85 <= inside.mean() <= 0.95, inside.mean()
 
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -36,14 +36,18 @@ from ._params import LogNormal, Param, ParamSpace
 from ._problem import Observation
 
 __all__ = [
+    "NESTED_NODES",
     "PROCESS_NOISE_PRIOR",
     "STATE_FILTERS",
+    "NestedLaplace",
     "StateSpaceFit",
     "StateSpaceProblem",
     "fit_state_space",
     "hessian",
     "innovation_diagnostics",
+    "nested_laplace",
     "smoothed_interior",
+    "smoothed_interior_nested",
     "state_space_series",
 ]
 
@@ -257,6 +261,17 @@ class StateSpaceFit:
     covariance_unconstrained
         The Laplace covariance in the unconstrained space (the inverse Hessian; NaN rows and
         columns for the parameters without an interval), in the order of ``free``.
+    interval_method
+        How ``interval90`` was computed: ``"nested_laplace"`` (:func:`nested_laplace` over
+        the one free process-noise intensity: the default when there is exactly one and
+        the joint Hessian is positive definite) or ``"laplace"`` (z ± 1.645 sd_z of the
+        joint Laplace).
+    interval90_laplace
+        The joint Laplace's 90 % intervals, x(z ± 1.645 sd_z), by name (equal to
+        ``interval90`` when ``interval_method`` is ``"laplace"``). [unit]
+    nested
+        The :class:`NestedLaplace` (NumPy arrays) when ``interval_method`` is
+        ``"nested_laplace"``, else ``None``.
     """
 
     values: Mapping[str, float]
@@ -272,6 +287,9 @@ class StateSpaceFit:
     unconstrained: np.ndarray
     n_data: int
     covariance_unconstrained: np.ndarray | None = None
+    interval_method: str = "laplace"
+    interval90_laplace: Mapping[str, tuple[float, float]] | None = None
+    nested: NestedLaplace | None = None
 
     @property
     def aic(self) -> float:
@@ -307,8 +325,9 @@ def fit_state_space(
     rtol: float = 1e-8,
     atol: float = 1e-8,
     start: Mapping[str, float] | None = None,
+    intervals: str = "nested_laplace",
 ) -> StateSpaceFit:
-    """Best fit (BFGS on the full negative log-posterior) and joint Laplace (module doc).
+    """Best fit (BFGS on the full negative log-posterior), joint Laplace, 90 % intervals.
 
     Parameters
     ----------
@@ -319,11 +338,19 @@ def fit_state_space(
         objective).
     start
         Starting values (default the ``Param`` values).
+    intervals
+        ``"nested_laplace"`` (default): the 90 % intervals of the integrated nested Laplace
+        over the process-noise intensity (:func:`nested_laplace`) when exactly one is free
+        and the joint Hessian is positive definite, else the joint Laplace's;
+        ``"laplace"``: the joint Laplace's always. ``stderr`` and ``covariance`` are the
+        joint Laplace's either way (the MCMC start and :func:`smoothed_interior` use them).
 
     Returns
     -------
-    :class:`StateSpaceFit`.
+    :class:`StateSpaceFit` (its ``interval_method`` says which).
     """
+    if intervals not in ("nested_laplace", "laplace"):
+        raise ValueError(f"intervals must be 'nested_laplace' or 'laplace'; got {intervals!r}")
     space = ParamSpace(problem.params)
     nlp = _negative_log_posterior(problem, space)
     z0 = space.z0 if start is None else space.to_unconstrained({**_initial(space), **start})
@@ -335,7 +362,32 @@ def fit_state_space(
         lambda z: optx.minimise(nlp, solver, z, max_steps=max_steps, throw=False, options=opts)
     )(z0)
     z = np.asarray(sol.value)
-    return _laplace(problem, space, z, hessian(nlp, z), sol)
+    hess = hessian(nlp, z)
+    fit = _laplace(problem, space, z, hess, sol)
+    hyper = [i for i, n in enumerate(space.free) if n.startswith("process_noise_")]
+    if intervals == "nested_laplace" and len(hyper) == 1 and fit.hessian_ok:
+        nl = jax.jit(lambda zz, hh: nested_laplace(nlp, zz, hh, hyper[0]))(
+            jnp.asarray(z), jnp.asarray(hess)
+        )
+        fit = _with_nested(fit, space, NestedLaplace(*(np.asarray(a) for a in nl)))
+    return fit
+
+
+def _with_nested(fit: StateSpaceFit, space: ParamSpace, nl: NestedLaplace) -> StateSpaceFit:
+    """``fit`` with the nested Laplace's 90 % intervals (the joint Laplace's kept)."""
+    interval = dict(fit.interval90)
+    for i, n in enumerate(space.free):
+        lo, hi = float(nl.lower[i]), float(nl.upper[i])
+        if math.isfinite(lo) and math.isfinite(hi) and math.isfinite(fit.stderr[n]):
+            p = space.params[n]
+            interval[n] = (float(p.from_unconstrained(lo)), float(p.from_unconstrained(hi)))
+    return dataclasses.replace(
+        fit,
+        interval90=interval,
+        interval90_laplace=dict(fit.interval90),
+        interval_method="nested_laplace",
+        nested=nl,
+    )
 
 
 def hessian(fn: Callable, z: np.ndarray, step: float = 1e-4) -> np.ndarray:
@@ -366,6 +418,231 @@ def hessian(fn: Callable, z: np.ndarray, step: float = 1e-4) -> np.ndarray:
         cols.append((np.asarray(grad(z + e)) - np.asarray(grad(z - e))) / (2.0 * step))
     h = np.stack(cols, axis=1)
     return 0.5 * (h + h.T)
+
+
+#: The nested Laplace's nodes in the hyperparameter (the process-noise intensity's
+#: unconstrained coordinate), in units of its joint Laplace sd about the joint mode:
+#: −3 … +4, half an sd apart within −1 … +2 (where the marginal's mode and its steep upper
+#: side lie: the maximum of a variance component is biased low, and its log density falls
+#: off far faster above than below). [1]
+NESTED_NODES = np.array([-3.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0])
+
+
+class NestedLaplace(NamedTuple):
+    """The integrated nested Laplace over one hyperparameter (:func:`nested_laplace`).
+
+    Attributes
+    ----------
+    nodes
+        The hyperparameter's unconstrained values at the nodes (K,).
+    log_density
+        The Laplace-approximated log marginal posterior density of the hyperparameter at
+        the nodes, up to a constant (K,).
+    weights
+        The nodes' mixture weights, normalised (K,).
+    modes
+        Per node the conditional mode of every unconstrained coordinate (K, n) (the
+        hyperparameter's own coordinate is the node).
+    covariance
+        Per node the conditional Laplace covariance in z (K, n, n), zero in the
+        hyperparameter's row and column.
+    lower, upper
+        The 90 % interval of every unconstrained coordinate (n,): the 5 % and 95 %
+        quantiles of the mixture Σ_k w_k N(modes_k, covariance_k) for the others, of the
+        interpolated marginal density for the hyperparameter.
+    gradient_max
+        Per node the largest |∂(−log p)/∂θ| before the last Newton step's correction (K,)
+        (how well the conditional modes were reached).
+    """
+
+    nodes: jax.Array | np.ndarray
+    log_density: jax.Array | np.ndarray
+    weights: jax.Array | np.ndarray
+    modes: jax.Array | np.ndarray
+    covariance: jax.Array | np.ndarray
+    lower: jax.Array | np.ndarray
+    upper: jax.Array | np.ndarray
+    gradient_max: jax.Array | np.ndarray
+
+
+def nested_laplace(
+    nlp: Callable,
+    z: jax.Array,
+    hess: jax.Array,
+    index: int,
+    args: Any = None,
+    *,
+    nodes: np.ndarray = NESTED_NODES,
+    newton_steps: int = 3,
+    step: float = 1e-4,
+) -> NestedLaplace:
+    r"""Integrated nested Laplace approximation over one hyperparameter (INLA-style).
+
+    The posterior of z = (θ, t), t the hyperparameter's unconstrained coordinate, is
+    integrated over t on a grid: at each node t_k the conditional mode θ̂(t_k) (Newton from
+    the joint Laplace's linear predictor, the Hessian by central differences of the
+    forward gradient) and the conditional Hessian H_k give the Laplace approximation of the
+    marginal posterior
+
+    log p̃(t_k | y) = −nlp(θ̂_k, t_k) − ½ log|H_k|  (+ const),
+
+    and the marginal of each θ_i is the mixture Σ_k w_k N(θ̂_k,i, (H_k⁻¹)_ii) with
+    w_k ∝ p̃(t_k | y). For t itself the 90 % interval comes from the log density
+    interpolated between the nodes (cubic Hermite). Unlike the joint Laplace, this lets
+    the other parameters' spread follow the hyperparameter (for a process-noise
+    intensity q, the albedo's sd grows with q), and the ½ log|H_k| term integrates the
+    other parameters out of t's marginal, as restricted maximum likelihood does for a
+    variance component, so that t's interval is not centred on the biased-low maximum.
+    JAX-traceable (vmap it over replicates).
+
+    Parameters
+    ----------
+    nlp
+        ``nlp(z, args)`` → −log p(z | y) up to a constant (the objective of the fit).
+    z
+        The joint mode (n,).
+    hess
+        The joint Hessian of ``nlp`` there (n, n), positive definite.
+    index
+        The hyperparameter's position in z (static).
+    args
+        Passed to ``nlp``.
+    nodes
+        The nodes in units of t's joint Laplace sd about the mode (static).
+    newton_steps
+        Newton steps at each node before the last Hessian (static); a last step's
+        quadratic correction enters the log density and the mode.
+    step
+        The central-difference step in z.
+
+    Returns
+    -------
+    :class:`NestedLaplace`.
+    """
+    z = jnp.asarray(z, dtype=float)
+    n = z.shape[0]
+    rest = np.array([i for i in range(n) if i != index])
+    hess = 0.5 * (hess + hess.T)
+    cov = jnp.linalg.inv(hess)
+    sd_t = jnp.sqrt(cov[index, index])
+    t_nodes = z[index] + jnp.asarray(nodes, dtype=float) * sd_t
+    h_rr = hess[np.ix_(rest, rest)]
+    h_rt = hess[rest, index]
+    grad = jax.jacfwd(nlp)
+    eye = jnp.eye(n)[rest] * step  # (m, n) perturbations of the conditional coordinates
+
+    def full(theta, t):
+        return z.at[rest].set(theta).at[index].set(t)
+
+    def grad_and_hessian(theta, t):
+        zz = full(theta, t)
+        gp = jax.vmap(lambda e: grad(zz + e, args))(eye)[:, rest]
+        gm = jax.vmap(lambda e: grad(zz - e, args))(eye)[:, rest]
+        h = (gp - gm) / (2.0 * step)
+        # the gradient at zz: the mean of the pairs, error O(step²) like the Hessian's
+        return 0.5 * (gp + gm).mean(axis=0), 0.5 * (h + h.T)
+
+    slope0 = -jnp.linalg.solve(h_rr, h_rt)  # dθ̂/dt of the joint Gaussian
+    alphas = jnp.array([1.0, 0.5, 0.25, 0.1, 0.0])
+
+    def newton(theta, t):
+        g, h = grad_and_hessian(theta, t)
+        d = jnp.linalg.solve(h, g)
+        cand = theta[None, :] - alphas[:, None] * d[None, :]
+        f = jax.vmap(lambda th: nlp(full(th, t), args))(cand)
+        f = jnp.where(jnp.isfinite(f), f, jnp.inf)
+        return cand[jnp.argmin(f)]
+
+    def at_node(carry, t):
+        theta_prev, slope, t_prev = carry
+        theta = theta_prev + slope * (t - t_prev)
+        for _ in range(newton_steps):
+            theta = newton(theta, t)
+        g, h = grad_and_hessian(theta, t)
+        delta = jnp.linalg.solve(h, g)
+        chol = jnp.linalg.cholesky(h)
+        logdet = 2.0 * jnp.sum(jnp.log(jnp.diagonal(chol)))
+        ld = -nlp(full(theta, t), args) + 0.5 * g @ delta - 0.5 * logdet
+        c = jnp.zeros((n, n)).at[np.ix_(rest, rest)].set(jnp.linalg.inv(h))
+        # a node counts where its Hessian is positive definite and Newton has (nearly)
+        # converged: the last step's decrement gᵀH⁻¹g below 1 (its correction to the log
+        # density below ½); elsewhere the continuation has lost the conditional mode
+        ok = jnp.all(jnp.isfinite(chol)) & (g @ delta < 1.0)
+        theta = jnp.where(ok, theta - delta, theta)
+        dt = t - t_prev
+        new_slope = jnp.where(
+            dt != 0.0, (theta - theta_prev) / jnp.where(dt != 0.0, dt, 1.0), slope
+        )
+        out = (full(theta, t), c, jnp.where(ok, ld, -jnp.inf), jnp.max(jnp.abs(g)))
+        return (theta, new_slope, t), out
+
+    # Continuation outward from the joint mode (each node starts from its neighbour's
+    # conditional mode, extrapolated), upward and downward.
+    nodes = np.asarray(nodes, dtype=float)
+    if not (np.all(np.diff(nodes) > 0) and np.any(nodes == 0.0)):
+        raise ValueError("nodes must be increasing and include 0")
+    c0 = int(np.flatnonzero(nodes == 0.0)[0])
+    start = (z[rest], slope0, z[index])
+    _, up = jax.lax.scan(at_node, start, t_nodes[c0:])
+    _, down = jax.lax.scan(at_node, start, t_nodes[:c0][::-1])
+    modes, covs, ld, gmax = (jnp.concatenate([d[::-1], u]) for d, u in zip(down, up, strict=True))
+    # nodes without a conditional mode get density 0 (floored at e⁻¹⁰⁰ of the largest, so
+    # that the interpolation stays finite)
+    ld = jnp.where(jnp.isfinite(ld), ld, -jnp.inf)
+    ld = jnp.maximum(ld - jnp.max(ld), -100.0)
+    # trapezoid weights of the (unequally spaced) nodes
+    gaps = jnp.diff(t_nodes)
+    span = 0.5 * (jnp.concatenate([gaps, jnp.zeros(1)]) + jnp.concatenate([jnp.zeros(1), gaps]))
+    w = jnp.exp(ld) * span
+    w = w / jnp.sum(w)
+    sds = jnp.sqrt(jnp.diagonal(covs, axis1=1, axis2=2))  # (K, n)
+    good = jnp.all(jnp.isfinite(modes), axis=1) & jnp.all(jnp.isfinite(sds[:, rest]), axis=1)
+    w = jnp.where(good, w, 0.0)
+    w = w / jnp.sum(w)
+    modes = jnp.where(good[:, None], modes, z[None, :])
+    sds = jnp.where(good[:, None] & (sds > 0), sds, 1.0)
+
+    def mixture_quantiles(mu, s):
+        lo0 = jnp.min(mu - 10.0 * s)
+        hi0 = jnp.max(mu + 10.0 * s)
+
+        def quantile(p):
+            def body(_, ab):
+                a, b = ab
+                c = 0.5 * (a + b)
+                below = jnp.sum(w * jax.scipy.stats.norm.cdf((c - mu) / s)) < p
+                return jnp.where(below, c, a), jnp.where(below, b, c)
+
+            a, b = jax.lax.fori_loop(0, 100, body, (lo0, hi0))
+            return 0.5 * (a + b)
+
+        return quantile(0.05), quantile(0.95)
+
+    lo_r, hi_r = jax.vmap(mixture_quantiles, in_axes=(1, 1))(modes[:, rest], sds[:, rest])
+    lo_t, hi_t = _interpolated_quantiles(t_nodes, ld)
+    lower = jnp.zeros(n).at[rest].set(lo_r).at[index].set(lo_t)
+    upper = jnp.zeros(n).at[rest].set(hi_r).at[index].set(hi_t)
+    return NestedLaplace(t_nodes, ld, w, modes, covs, lower, upper, gmax)
+
+
+def _interpolated_quantiles(t: jax.Array, ld: jax.Array, n_fine: int = 1601):
+    """The 5 % and 95 % quantiles of the density exp(ld) interpolated between the
+    increasing nodes ``t`` by a cubic Hermite spline of ld (slopes by second-order
+    differences on the unequal spacing), zero outside them."""
+    slope = jnp.gradient(ld, t)
+    tt = jnp.linspace(t[0], t[-1], n_fine)
+    j = jnp.clip(jnp.searchsorted(t, tt, side="right") - 1, 0, t.shape[0] - 2)
+    h = t[j + 1] - t[j]
+    u = (tt - t[j]) / h
+    h00 = 2 * u**3 - 3 * u**2 + 1
+    h10 = u**3 - 2 * u**2 + u
+    h01 = -2 * u**3 + 3 * u**2
+    h11 = u**3 - u**2
+    f = h00 * ld[j] + h10 * h * slope[j] + h01 * ld[j + 1] + h11 * h * slope[j + 1]
+    d = jnp.exp(f - jnp.max(f))
+    cdf = jnp.concatenate([jnp.zeros(1), jnp.cumsum(0.5 * (d[1:] + d[:-1]))])
+    cdf = cdf / cdf[-1]
+    return jnp.interp(0.05, cdf, tt), jnp.interp(0.95, cdf, tt)
 
 
 def _initial(space: ParamSpace) -> dict[str, float]:
@@ -421,6 +698,7 @@ def _laplace(problem, space: ParamSpace, z, hess, sol) -> StateSpaceFit:
         unconstrained=z,
         n_data=problem.n_data,
         covariance_unconstrained=cov_z,
+        interval90_laplace=dict(interval),
     )
 
 
@@ -459,6 +737,42 @@ def smoothed_interior(
     if cov_z is not None:
         jac = jax.jacfwd(lambda zz: mean_and_var(zz)[0])(z)
         var = var + jnp.einsum("ki,ij,kj->k", jac, cov_z, jac)
+    return m, jnp.sqrt(jnp.maximum(var, 0.0))
+
+
+def smoothed_interior_nested(
+    problem: StateSpaceProblem,
+    space: ParamSpace,
+    z: jax.Array,
+    modes: jax.Array,
+    covariance: jax.Array,
+    weights: jax.Array,
+) -> tuple[jax.Array, jax.Array]:
+    r"""The smoothed interior temperature and its sd under the nested Laplace's mixture.
+
+    Parameters
+    ----------
+    problem, space
+        As for :func:`smoothed_interior`.
+    z
+        The fit's unconstrained optimum (the band's centre is the smoothed mean there).
+    modes, covariance, weights
+        The :class:`NestedLaplace`'s per-node conditional modes (K, n), conditional
+        covariances in z (K, n, n) and weights (K,).
+
+    Returns
+    -------
+    ``(m, sd)``, per step: m = m_k|n at ``z`` (as :func:`smoothed_interior`) and
+    sd² = Σ_j w_j (s_j,k² + (m_j,k − m_k)²), with m_j,k and s_j,k node j's
+    :func:`smoothed_interior` (its conditional mode and covariance: the hyperparameter
+    fixed at the node): the mixture's second moment about the best fit's smoothed mean,
+    so that the process-noise intensity's uncertainty (the plug-in and the joint
+    Laplace's first-order term condition on one q) enters the band. JAX-traceable. [K]
+    """
+    m, _ = smoothed_interior(problem, space, z)
+    mj, sj = jax.vmap(lambda zz, cc: smoothed_interior(problem, space, zz, cc))(modes, covariance)
+    w = weights[:, None]
+    var = jnp.sum(w * (sj * sj + (mj - m[None, :]) ** 2), axis=0)
     return m, jnp.sqrt(jnp.maximum(var, 0.0))
 
 
@@ -524,7 +838,9 @@ def state_space_series(
     ``"<sensor>_innovation"`` (standardised; NaN where missing), ``"interior_filtered"`` and
     ``"interior_filtered_sd"`` (m_k|k, the estimate from the data up to step k, given the
     parameters), ``"interior_smoothed"`` and ``"interior_smoothed_sd"`` (m_k|n, from all
-    data; with ``fit``, the sd includes the parameters' uncertainty, and
+    data; with ``fit``, the sd includes the parameters' uncertainty —
+    :func:`smoothed_interior_nested` when the fit has a nested Laplace, else
+    :func:`smoothed_interior` with the joint Laplace covariance — and
     ``"interior_smoothed_sd_given_parameters"`` is the plug-in P_k|n alone), each of the
     problem's length; and ``"innovation_diagnostics"``: per sensor
     :func:`innovation_diagnostics`. [data units; K]
@@ -544,7 +860,20 @@ def state_space_series(
     out["interior_smoothed"] = np.asarray(s.mean[:, i])
     out["interior_smoothed_sd"] = np.sqrt(np.maximum(np.asarray(s.cov[:, i, i]), 0.0))
     cov_z = None if fit is None else fit.covariance_unconstrained
-    if fit is not None and cov_z is not None and np.isfinite(cov_z).any():
+    if fit is not None and fit.nested is not None:
+        space = ParamSpace(problem.params)
+        nl = fit.nested
+        _, sd = jax.jit(smoothed_interior_nested, static_argnums=(0, 1))(
+            problem,
+            space,
+            jnp.asarray(fit.unconstrained),
+            jnp.asarray(nl.modes),
+            jnp.asarray(nl.covariance),
+            jnp.asarray(nl.weights),
+        )
+        out["interior_smoothed_sd_given_parameters"] = out["interior_smoothed_sd"]
+        out["interior_smoothed_sd"] = np.asarray(sd)
+    elif fit is not None and cov_z is not None and np.isfinite(cov_z).any():
         space = ParamSpace(problem.params)
         known = np.where(np.isfinite(cov_z), cov_z, 0.0)
         _, sd = jax.jit(smoothed_interior, static_argnums=(0, 1))(

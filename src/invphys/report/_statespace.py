@@ -158,6 +158,7 @@ def state_space_result(
             "log_likelihood": fit.log_likelihood,
             "log_likelihood_kind": f"{problem.method.upper()} approximation",
             "hessian_positive_definite": fit.hessian_ok,
+            "interval_method": getattr(fit, "interval_method", "laplace"),
             "n_data": fit.n_data,
             "aic": fit.aic,
         },
