@@ -15,10 +15,11 @@ truth at 85-95 % over 200 replicates (the Monte-Carlo sd of a coverage estimate 
 ≥ 90 % of them; q recovered at 5- and 10-min steps alike; the smoothed interior band
 (with the parameters' uncertainty) covers the true interior at 85-95 % of the steps.
 Measured (docs/validation.md, "State-space synthetic checks"): with the nested Laplace
-everything is met at 10-min steps except albedo's coverage (0.835: strict xfail with the
-numbers); the joint Laplace's coverages stay measured beside it. Two studies, each one
-vmapped call (simulation, fits, Hessians, nested Laplace, bands): 10 min 275 s at load
-8-10 on the shared 2-core machine.
+everything is met except albedo's coverage at 10-min steps (0.835) and T_int,0's at 5-min
+steps (0.84): strict xfails with the numbers; the joint Laplace's coverages stay measured
+beside them. Two studies, each one vmapped call (simulation, fits, Hessians, nested
+Laplace, bands): 10 min 275 s at load 8-10, 5 min 231 s at load 9-11, on the shared
+2-core machine.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ import pytest
 from invphys import scene as sc
 
 from ._ss_synthetic import (
-    FREE,
     TRUTH,
     Z90,
     demo_scene,
@@ -168,13 +168,22 @@ def test_q_is_recovered_at_5_and_10_minute_steps(study10, study5):
 
 
 @pytest.mark.slow
+def test_correct_model_intervals_cover_at_5_minute_steps(study5):
+    """Albedo, R, q and σ at 5-min steps (100 replicates): the nested Laplace covers at
+    85-95 %."""
+    for name in ("albedo", "r_value", "process_noise_interior", "sigma_uw_ir"):
+        cover = _coverage(study5, name)
+        assert 0.85 <= cover <= 0.95, (name, cover)
+
+
+@pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured 100 replicates at 5-min steps: albedo 0.90, R 0.82, T_int,0 0.80, q 0.89, "
-    "sigma 0.94; the band 0.856 (0.73 plug-in); docs/validation.md",
+    reason="measured 100 replicates at 5-min steps: T_int,0's nested-Laplace interval "
+    "covers 0.84 (joint Laplace 0.80; albedo 0.92, R 0.86, q 0.89, sigma 0.92, the band "
+    "0.881); docs/validation.md",
 )
-def test_correct_model_intervals_cover_at_5_minute_steps(study5):
-    for name in (*FREE, "sigma_uw_ir"):
-        cover = _coverage(study5, name)
-        assert 0.85 <= cover <= 0.95, (name, cover)
+def test_correct_model_initial_interior_interval_covers_at_5_minute_steps(study5):
+    cover = _coverage(study5, "interior_temperature_initial")
+    assert 0.85 <= cover <= 0.95, cover
