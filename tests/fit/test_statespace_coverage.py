@@ -18,8 +18,8 @@ Measured (docs/validation.md, "State-space synthetic checks"): with the nested L
 everything is met except albedo's coverage at 10-min steps (0.835) and T_int,0's at 5-min
 steps (0.84): strict xfails with the numbers; the joint Laplace's coverages stay measured
 beside them. Two studies, each one vmapped call (simulation, fits, Hessians, nested
-Laplace, bands): 10 min 275 s at load 8-10, 5 min 231 s at load 9-11, on the shared
-2-core machine.
+Laplace, bands): 10 min 275 s at load 8-10, 5 min 231 s at load 9-11, the module under
+pytest 335 s at load 6-8, on the shared 2-core machine.
 """
 
 from __future__ import annotations
