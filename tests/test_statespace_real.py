@@ -52,7 +52,9 @@ def test_demo_likelihood_is_labelled_the_ekf_approximation(demo_result):
     "Laplace-only state-space albedo is 0.322 [0.234, 0.425] and called determined while "
     "the radiometers measure 0.184; the emcee posterior of the same model (the demo's "
     "headline) is 0.302 [0.177, 0.393] and covers it. The Laplace interval is known to "
-    "under-cover albedo (0.77 in the correct-model check, docs/validation.md)",
+    "under-cover albedo (0.77 in the correct-model check, docs/validation.md). The nested "
+    "Laplace over q (the default intervals since) gives 0.322 [0.234, 0.424]: q is well "
+    "determined that day (0.0125 [0.0117, 0.0139]), and it misses 0.184 as well",
 )
 def test_demo_albedo_covers_the_radiometers_or_is_not_determined(demo_result):
     result = json.loads((demo_result / "result.json").read_text())
