@@ -16,7 +16,11 @@ transform's Jacobian), because the Laplace approximation is Gaussian in z: its
 covariance is the inverse Hessian over **every** free parameter jointly (the physical
 ones, the process-noise intensities and the measurement σ's), and 90 % intervals map
 z ± 1.645 sd_z through each parameter's monotone transform (so a positive parameter keeps
-a positive interval). The reported values are x(z) at z's mode.
+a positive interval). The reported values are x(z) at z's mode. By default the reported
+intervals are instead those of the integrated nested Laplace over the one free
+process-noise intensity (:func:`nested_laplace`; ``StateSpaceFit.interval_method``): the
+posterior is not Gaussian in q, and the joint Laplace's intervals under-cover
+(docs/validation.md, "State-space synthetic checks").
 """
 
 from __future__ import annotations
