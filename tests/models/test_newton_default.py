@@ -133,3 +133,52 @@ def test_newton_settings_are_checked():
         ThermalModel(newton_tolerance=0.0)
     with pytest.raises(ValueError, match="extra_iterations"):
         solve_surface_temperature(lambda x, a: a - x, 300.0, jnp.asarray(1.0), extra_iterations=-1)
+
+
+def test_second_derivatives_of_the_solve_by_every_mode():
+    """x(q) = (q/σ)^(1/4): d²x/dq² = -3/16 q^(-7/4) σ^(-1/4), by forward-over-forward,
+    reverse-over-forward (the gradient of a forward-mode Jacobian, as the EKF's
+    likelihood gradient takes it) and reverse-over-reverse; the solve's early-stopping
+    while_loop must never be differentiated."""
+
+    def f(x, q):
+        return q - STEFAN_BOLTZMANN * x**4
+
+    def x_of(q):
+        return solve_surface_temperature(f, 250.0, q, iterations=2, extra_iterations=15)
+
+    q = jnp.asarray(600.0)
+    exact = -3.0 / 16.0 * 600.0 ** (-7.0 / 4.0) * STEFAN_BOLTZMANN ** (-0.25)
+    for name, d2 in (
+        ("fwd-fwd", jax.jacfwd(jax.jacfwd(x_of))),
+        ("rev-fwd", jax.grad(lambda qq: jax.jacfwd(x_of)(qq))),
+        ("rev-rev", jax.grad(jax.grad(x_of))),
+    ):
+        assert float(d2(q)) == pytest.approx(exact, rel=1e-8), name
+
+
+def test_gradient_of_the_forward_jacobian_of_a_simulation():
+    """Reverse mode over forward mode through ThermalModel.simulate (the state-space
+    likelihood's pattern), checked against central differences of the forward Jacobian."""
+    model = ThermalModel(conduction="interior_node")
+    drivers = surfrad_drivers(600.0, 72)[1]
+    base = {
+        "albedo": 0.25,
+        "emissivity": 0.95,
+        "r_value": 0.1,
+        "heat_capacity": 1.0e5,
+        "interior_temperature_initial": 270.0,
+        "convection_scale": 1.0,
+    }
+
+    def jac_sum(a):  # d(sum T_s)/d(albedo) by forward mode
+        def ts(al):
+            r = model.simulate({**base, "albedo": al}, drivers, 600.0)
+            return jnp.sum(r.surface_temperature)
+
+        return jax.jacfwd(ts)(a)
+
+    g = float(jax.grad(jac_sum)(jnp.asarray(0.25)))
+    h = 1e-4
+    fd = (float(jac_sum(jnp.asarray(0.25 + h))) - float(jac_sum(jnp.asarray(0.25 - h)))) / (2 * h)
+    assert g == pytest.approx(fd, rel=1e-5)

@@ -494,7 +494,10 @@ def _solve(residual, bracket, iterations, x0, args, tail):
 def _solve_jvp(residual, bracket, iterations, tail, primals, tangents):
     x0, args = primals
     _, dargs = tangents
-    x = _newton(residual, bracket, iterations, x0, args, tail)
+    # the root through _solve itself, not _newton: every higher derivative (a Hessian, the
+    # gradient of the EKF's forward-mode Jacobians) is then the implicit-function theorem's
+    # again, and reverse mode never meets the solve's while_loop
+    x = _solve(residual, bracket, iterations, x0, args, tail)
     df_dx = jax.grad(residual)(x, args)
     _, df_dargs = jax.jvp(lambda a: residual(x, a), (args,), (dargs,))
     return x, -df_dargs / df_dx  # implicit-function theorem; the guess x0 has no effect
