@@ -30,7 +30,7 @@ import math
 from collections.abc import Callable, Mapping
 from functools import partial
 from types import MappingProxyType
-from typing import Any
+from typing import Any, cast
 
 import jax
 import jax.numpy as jnp
@@ -332,7 +332,9 @@ def _lbfgsb_jit(spec: RowSpec, opts: tuple, x0, bounds, dyn: _Dyn, args):
         jnp.max(jnp.abs(g0)), jnp.max(jnp.linalg.norm(j0, axis=0)) * jnp.linalg.norm(r0)
     )
     tol = jnp.maximum(atol, rtol * g_scale)
-    solver = jaxopt.LBFGSB(fun=obj, maxiter=max_steps, tol=tol)
+    # a traced tolerance (jaxopt compares it with the error inside its while_loop; its
+    # annotation says float)
+    solver = jaxopt.LBFGSB(fun=obj, maxiter=max_steps, tol=cast(float, tol))
     res = solver.run(x0, bounds=bounds, a=args)
     return res.params, res.state.iter_num, res.state.error, tol
 
