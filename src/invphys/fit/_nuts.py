@@ -8,7 +8,7 @@ draws are taken. All chains run in one ``jit(vmap(...))`` program.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import jax
@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from blackjax.mcmc.hmc import HMCState
     from blackjax.mcmc.nuts import NUTSInfo
 
-__all__ = ["sample_nuts"]
+__all__ = ["forward_gradient", "sample_nuts"]
 
 
 def _import_blackjax():
@@ -41,6 +41,42 @@ def _import_blackjax():
             'pip install "invphys[nuts]"'
         ) from e
     return blackjax
+
+
+def forward_gradient(fn: Callable[[jax.Array], jax.Array]) -> Callable[[jax.Array], jax.Array]:
+    """``fn`` whose reverse-mode derivative is computed in forward mode.
+
+    Parameters
+    ----------
+    fn
+        A scalar function of one vector, ``fn(z) -> ()``, JAX-traceable (forward-mode
+        differentiable).
+
+    Returns
+    -------
+    The same function wrapped in a :func:`jax.custom_vjp`: ``jax.grad`` and
+    ``jax.value_and_grad`` of it evaluate ``fn`` and its gradient in one
+    ``jax.jacfwd`` pass (``len(z)`` tangent directions, vectorised), then scale the
+    gradient by the cotangent. Not differentiable twice in reverse mode.
+    """
+
+    def value_and_gradient(z):
+        grad, value = jax.jacfwd(lambda x: (fn(x), fn(x)), has_aux=True)(z)
+        return value, grad
+
+    @jax.custom_vjp
+    def wrapped(z):
+        return fn(z)
+
+    def fwd(z):
+        value, grad = value_and_gradient(z)
+        return value, grad
+
+    def bwd(grad, cotangent):
+        return (cotangent * grad,)
+
+    wrapped.defvjp(fwd, bwd)
+    return wrapped
 
 
 def sample_nuts(
@@ -57,6 +93,7 @@ def sample_nuts(
     includes_prior: bool = False,
     target_accept: float = 0.8,
     init_scale: float = 0.1,
+    autodiff: str = "reverse",
 ) -> SampleResult:
     """Sample a posterior with the No-U-Turn Sampler (blackjax), several chains at once.
 
@@ -81,6 +118,13 @@ def sample_nuts(
         Seeds the starting points and the JAX PRNG key.
     target_accept
         Target mean acceptance probability of the adaptation. [1]
+    autodiff
+        How the log-density's gradient is taken: ``"reverse"`` (``jax.grad``) or
+        ``"forward"`` (``jax.jacfwd``, one pass per free parameter, behind a
+        ``jax.custom_vjp`` so blackjax's ``value_and_grad`` uses it). Forward mode is for
+        log-densities that reverse mode cannot differentiate or differentiates slowly,
+        such as the state-space filter's (:class:`~invphys.fit.StateSpaceProblem`: nested
+        forward-mode Jacobians of a model step with implicit solves, through a long scan).
 
     Returns
     -------
@@ -114,14 +158,18 @@ def sample_nuts(
     ):
         if int(v) != v or v < lo:
             raise ValueError(f"{name} must be an integer ≥ {lo}; got {v!r}")
+    if autodiff not in ("reverse", "forward"):
+        raise ValueError(f"autodiff must be 'reverse' or 'forward'; got {autodiff!r}")
     chains, num_samples, num_warmup = int(chains), int(num_samples), int(num_warmup)
     thin = int(thin)
     base = make_logdensity(space, fn, includes_prior)
     args = tuple(args)
 
-    def logdensity(z):
+    def finite(z):
         v = base(z, args)
         return jnp.where(jnp.isnan(v), -jnp.inf, v)
+
+    logdensity = finite if autodiff == "reverse" else forward_gradient(finite)
 
     rng = np.random.default_rng(seed)
     z0, warn = initial_positions(space, init, (chains,), rng, init_scale)
@@ -182,6 +230,7 @@ def sample_nuts(
             "includes_prior": includes_prior,
             "init_scale": float(init_scale),
             "divergences": n_div,
+            "autodiff": autodiff,
         },
         warn=warn,
         n_nan=0,
