@@ -50,6 +50,27 @@ def _setup():
     return run, problem, dataclasses.replace(fit, values=start)
 
 
+def gradient_check(shift: float = 0.3, step: float = 1e-5) -> None:
+    """The forward-mode gradient of the log-posterior (the one NUTS uses) against central
+    differences, at the best fit shifted by ``shift`` in every unconstrained coordinate."""
+    from invphys.fit._nuts import forward_gradient
+    from invphys.fit._sample import make_logdensity
+
+    _, problem, fit = _setup()
+    space = ParamSpace(problem.params)
+    base = make_logdensity(space, problem.log_likelihood, False)
+    f = jax.jit(lambda z: base(z, ()))
+    g = jax.jit(jax.grad(forward_gradient(lambda z: base(z, ()))))
+    z = np.asarray(space.to_unconstrained(dict(fit.values))) + shift
+    grad = np.asarray(g(z))
+    e = np.eye(z.size) * step
+    fd = np.array([(float(f(z + e[i])) - float(f(z - e[i]))) / (2 * step) for i in range(z.size)])
+    print("| parameter | forward mode | central difference | relative difference |")
+    print("|---|---|---|---|")
+    for name, a, b in zip(space.free, grad, fd, strict=True):
+        print(f"| {name} | {a:.8g} | {b:.8g} | {abs(a - b) / max(abs(b), 1e-300):.1e} |")
+
+
 def run_emcee(out: Path, walkers: int, steps: int, block: int, seed: int) -> None:
     import emcee
 
@@ -175,6 +196,7 @@ def main() -> None:
     p.add_argument("--emcee", action="store_true")
     p.add_argument("--nuts", action="store_true")
     p.add_argument("--compare", action="store_true")
+    p.add_argument("--gradient", action="store_true")
     p.add_argument("--walkers", type=int, default=64)
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--block", type=int, default=250)
@@ -185,6 +207,8 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=1)
     a = p.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
+    if a.gradient:
+        gradient_check()
     if a.emcee:
         run_emcee(a.out, a.walkers, a.steps, a.block, a.seed)
     if a.nuts:
