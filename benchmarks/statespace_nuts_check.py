@@ -106,19 +106,37 @@ def run_emcee(out: Path, walkers: int, steps: int, block: int, seed: int) -> Non
         print(f"emcee {done}/{steps} steps, {meta['seconds']:.0f} s", flush=True)
 
 
-def run_nuts(out: Path, chains: int, warmup: int, samples: int, seed: int) -> None:
+def run_nuts(
+    out: Path,
+    chains: int,
+    warmup: int,
+    samples: int,
+    seed: int,
+    dense: bool,
+    accept: float,
+    from_emcee: bool,
+) -> None:
+    """NUTS from the best fit's Laplace ball (as ``fit_run``), or (``from_emcee``) from the
+    last positions of ``chains`` emcee walkers (already in the posterior's bulk)."""
     from invphys.fit import sample_nuts
 
     _, problem, fit = _setup()
+    init = fit
+    if from_emcee:
+        space = ParamSpace(problem.params)
+        last = _physical(space, np.load(out / "emcee_chain.npy")[-1:, :chains])[0]
+        init = {n: last[:, j] for j, n in enumerate(space.free)}
     t0 = time.perf_counter()
     post = sample_nuts(
         problem,
-        fit,
+        init,
         chains=chains,
         num_warmup=warmup,
         num_samples=samples,
         seed=seed,
         autodiff="forward",
+        dense_mass=dense,
+        target_accept=accept,
     )
     seconds = time.perf_counter() - t0
     np.save(out / "nuts_chain.npy", post.chain)  # physical units
@@ -129,6 +147,9 @@ def run_nuts(out: Path, chains: int, warmup: int, samples: int, seed: int) -> No
         "seed": seed,
         "seconds": seconds,
         "free": list(post.free),
+        "dense_mass": dense,
+        "target_accept": accept,
+        "from_emcee": from_emcee,
         "divergences": post.settings["divergences"],
         "verdict": post.verdict,
         "acceptance": np.asarray(post.diagnostics.acceptance_fraction).tolist(),
@@ -197,6 +218,9 @@ def main() -> None:
     p.add_argument("--nuts", action="store_true")
     p.add_argument("--compare", action="store_true")
     p.add_argument("--gradient", action="store_true")
+    p.add_argument("--dense", action="store_true", help="NUTS: adapt a dense mass matrix")
+    p.add_argument("--accept", type=float, default=0.8, help="NUTS: target acceptance")
+    p.add_argument("--from-emcee", action="store_true", help="NUTS: start at emcee's last walkers")
     p.add_argument("--walkers", type=int, default=64)
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--block", type=int, default=250)
@@ -212,7 +236,7 @@ def main() -> None:
     if a.emcee:
         run_emcee(a.out, a.walkers, a.steps, a.block, a.seed)
     if a.nuts:
-        run_nuts(a.out, a.chains, a.warmup, a.samples, a.seed)
+        run_nuts(a.out, a.chains, a.warmup, a.samples, a.seed, a.dense, a.accept, a.from_emcee)
     if a.compare:
         compare(a.out, a.burn)
 

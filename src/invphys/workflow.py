@@ -412,6 +412,19 @@ def _fit_state_space_run(
     from .report import _statespace as ss_report
 
     do_mcmc = run.mcmc.enabled if mcmc is None else mcmc
+    if do_mcmc and run.mcmc.sampler == "nuts":
+        from .internal._errors import RunFileError
+
+        raise RunFileError(
+            "NUTS is not validated against emcee for the state-space likelihood: on the "
+            "demo day its posterior has ridges far narrower than its marginal widths (and a "
+            "funnel in the measurement σ), where NUTS from the best fit diverges at every "
+            "step with a diagonal mass matrix and needs tens of leapfrog steps per draw "
+            "with a dense one (docs/validation.md); use emcee",
+            key="[mcmc] sampler",
+            expected='"emcee" with [model] process_noise = true',
+            found='"nuts"',
+        )
     chain = check_chain(run, out, mcmc=do_mcmc, seed=seed, restart=restart)
     problem = build_state_space_problem(run)
     check_enough_data(run, problem)
@@ -448,6 +461,7 @@ def _fit_state_space_run(
     ]
     post = None
     if do_mcmc:
+        assert chain is not None  # check_chain gives emcee's chain file when sampling
         post = _state_space_posterior(run, problem, fit, chain, seed, progress, restart)
         figures += _posterior_figures(post, out)
     warnings = [] if fit.converged else ["the best fit did not converge"]
@@ -491,36 +505,21 @@ def _inside_bounds(params, values: Mapping[str, float], free) -> dict[str, float
     return out
 
 
-def _state_space_posterior(
-    run, problem, fit, chain: Path | None, seed, progress: bool, restart: bool
-):
-    """The state-space log-posterior sampled with the run's ``[mcmc] sampler``.
+def _state_space_posterior(run, problem, fit, chain: Path, seed, progress: bool, restart: bool):
+    """emcee on the state-space log-posterior, checkpointed to ``chain`` (bound to the run).
 
-    emcee is checkpointed to ``chain`` (bound to the run); NUTS (``sampler = "nuts"``,
-    :func:`invphys.fit.sample_nuts` with the forward-mode gradient through the filter,
-    validated against a long emcee reference in docs/validation.md) keeps no chain file.
-    The walkers (chains) start in a ball of 0.1 × the joint Laplace covariance around the
-    best fit (a small relative ball for the parameters without a Laplace σ), with
-    parameters at a bound moved 2 % of their range inside.
+    The walkers start in a ball of 0.1 × the joint Laplace covariance around the best fit
+    (a small relative ball for the parameters without a Laplace σ), with parameters at a
+    bound moved 2 % of their range inside.
     """
     from .fit._sample import sample
     from .io._chain import ChainFile
     from .report._progress import progress_bar
 
     s = run.mcmc
-    start = dataclasses.replace(fit, values=_inside_bounds(problem.params, fit.values, fit.free))
-    if s.sampler == "nuts" or chain is None:
-        from .fit._nuts import sample_nuts
-
-        kw = nuts_settings(s, seed)
-        _stage(
-            progress,
-            f"state space: NUTS, {kw['chains']} chains × ({kw['num_warmup']} warm-up + "
-            f"{kw['num_samples']} draws) on the filter's log-likelihood",
-        )
-        return sample_nuts(problem, start, autodiff="forward", **kw)
     if restart and chain.exists():
         chain.unlink()
+    start = dataclasses.replace(fit, values=_inside_bounds(problem.params, fit.values, fit.free))
     _stage(
         progress,
         f"state space: emcee, {s.ensembles} × {s.walkers} walkers × {s.steps} steps on the "

@@ -174,3 +174,17 @@ def test_nuts_reproduces_the_exact_state_space_posterior():
         m0, s0 = exact[name]
         assert abs(mean - m0) < 4 * mcse + 1e-3 * s0, (name, mean, m0, mcse)
         assert abs(sd - s0) < 4 * mcse_sd + 1e-3 * s0, (name, sd, s0, mcse_sd)
+
+
+def test_fit_run_refuses_nuts_on_the_state_space_model(tmp_path):
+    """Until NUTS agrees with emcee on a real state-space posterior (docs/validation.md),
+    ``[mcmc] sampler = "nuts"`` with ``process_noise = true`` is a run-file error."""
+    from invphys.build import load_run
+    from invphys.demo import _demo_state_space_path
+    from invphys.internal._errors import RunFileError
+    from invphys.workflow import fit_run
+
+    text = _demo_state_space_path().read_text().replace("[mcmc]\n", '[mcmc]\nsampler = "nuts"\n')
+    (tmp_path / "run.toml").write_text(text)
+    with pytest.raises(RunFileError, match="not validated against emcee"):
+        fit_run(load_run(tmp_path / "run.toml"), tmp_path / "out", progress=False)

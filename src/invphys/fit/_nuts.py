@@ -94,6 +94,7 @@ def sample_nuts(
     target_accept: float = 0.8,
     init_scale: float = 0.1,
     autodiff: str = "reverse",
+    dense_mass: bool = False,
 ) -> SampleResult:
     """Sample a posterior with the No-U-Turn Sampler (blackjax), several chains at once.
 
@@ -118,6 +119,9 @@ def sample_nuts(
         Seeds the starting points and the JAX PRNG key.
     target_accept
         Target mean acceptance probability of the adaptation. [1]
+    dense_mass
+        Adapt a dense inverse mass matrix (the posterior covariance of the warm-up's slow
+        windows) instead of a diagonal one: for strongly correlated posteriors.
     autodiff
         How the log-density's gradient is taken: ``"reverse"`` (``jax.grad``) or
         ``"forward"`` (``jax.jacfwd``, one pass per free parameter, behind a
@@ -183,6 +187,7 @@ def sample_nuts(
     warmup = blackjax.window_adaptation(
         blackjax.nuts,
         logdensity,
+        is_mass_matrix_diagonal=not dense_mass,
         target_acceptance_rate=float(target_accept),
         adaptation_info_fn=get_filter_adapt_info_fn(),
     )
@@ -231,6 +236,7 @@ def sample_nuts(
             "init_scale": float(init_scale),
             "divergences": n_div,
             "autodiff": autodiff,
+            "dense_mass": bool(dense_mass),
         },
         warn=warn,
         n_nan=0,
