@@ -416,7 +416,11 @@ def _fit_state_space_run(
         from .internal._errors import RunFileError
 
         raise RunFileError(
-            "NUTS is not validated against emcee for the state-space likelihood",
+            "NUTS is not validated against emcee for the state-space likelihood: on the "
+            "demo day its posterior has ridges far narrower than its marginal widths (and a "
+            "funnel in the measurement σ), where NUTS from the best fit diverges at every "
+            "step with a diagonal mass matrix and needs tens of leapfrog steps per draw "
+            "with a dense one (docs/validation.md); use emcee",
             key="[mcmc] sampler",
             expected='"emcee" with [model] process_noise = true',
             found='"nuts"',
