@@ -126,9 +126,11 @@ def sample_nuts(
         How the log-density's gradient is taken: ``"reverse"`` (``jax.grad``) or
         ``"forward"`` (``jax.jacfwd``, one pass per free parameter, behind a
         ``jax.custom_vjp`` so blackjax's ``value_and_grad`` uses it). Forward mode is for
-        log-densities that reverse mode cannot differentiate or differentiates slowly,
-        such as the state-space filter's (:class:`~invphys.fit.StateSpaceProblem`: nested
-        forward-mode Jacobians of a model step with implicit solves, through a long scan).
+        log-densities with few parameters that reverse mode differentiates slowly or not
+        at all (a ``lax.while_loop`` outside a custom derivative). On the state-space
+        demo's log-posterior (:class:`~invphys.fit.StateSpaceProblem`, eight parameters)
+        the two agree to 4e-15 and cost about the same (2.6 ms forward, 3.0 ms reverse,
+        load 4).
 
     Returns
     -------
