@@ -114,6 +114,18 @@ def summarise(rows: list[dict], names, methods=("mcmc", "nested", "laplace")) ->
             "min": float(np.min(ratio)) if ratio else math.nan,
             "max": float(np.max(ratio)) if ratio else math.nan,
         }
+        shift = [
+            max(abs(r[name]["mcmc"][e] - r[name]["nested"][e]) for e in ("lo", "hi"))
+            / r[name]["nested"]["width"]
+            for r in rows
+        ]
+        out.setdefault("mcmc_vs_nested", {})[name] = {
+            "verdicts_differ": int(
+                sum(r[name]["mcmc"]["covers"] != r[name]["nested"]["covers"] for r in rows)
+            ),
+            "median_endpoint_shift_over_width": float(np.median(shift)) if shift else math.nan,
+            "max_endpoint_shift_over_width": float(np.max(shift)) if shift else math.nan,
+        }
     qname = "process_noise_interior"
     if n:
         q = np.array([r[qname]["estimate"] for r in rows])
@@ -133,6 +145,36 @@ def summarise(rows: list[dict], names, methods=("mcmc", "nested", "laplace")) ->
             ],
         }
     return out
+
+
+CSV_COLUMNS = (
+    "replicate set in_pool_low_q_quarter converged acceptance seconds parameter truth "
+    "estimate mcmc_lo mcmc_hi mcmc_covers nested_lo nested_hi nested_covers laplace_lo "
+    "laplace_hi laplace_covers tau n_tau rhat ess_bulk"
+).split()
+
+
+def write_csv(path: Path, rows: list[dict], names) -> None:
+    """One line per replicate and free parameter (6 significant digits)."""
+
+    def fmt(x):
+        if isinstance(x, bool) or x is None:
+            return "" if x is None else str(int(x))
+        return f"{x:.6g}" if isinstance(x, float) else str(x)
+
+    lines = [",".join(CSV_COLUMNS)]
+    for r in rows:
+        for name in names:
+            c = r[name]
+            vals = [r["replicate"], r.get("set"), r.get("in_pool_low_q_quarter")]
+            vals += [r["mcmc"]["converged"], r["mcmc"]["acceptance"], r["mcmc"]["seconds"]]
+            vals += [name, float(c["truth"]), c["estimate"]]
+            for m in ("mcmc", "nested", "laplace"):
+                vals += [c[m]["lo"], c[m]["hi"], c[m]["covers"]]
+            vals += [c["tau"], c["n_tau"], c["rhat"], c["ess_bulk"]]
+            lines.append(",".join(fmt(v) for v in vals))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
 
 
 def main(argv=None) -> dict:
@@ -161,11 +203,20 @@ def main(argv=None) -> dict:
         default=None,
         help="per-replicate JSON, rewritten after every replicate (default none)",
     )
-    ap.add_argument("--summarise", type=Path, default=None, help="only summarise this JSON")
+    ap.add_argument("--csv", type=Path, default=None, help="also a per-replicate CSV")
+    ap.add_argument(
+        "--summarise",
+        type=Path,
+        default=None,
+        help="only summarise this JSON (an --out file; its summary rewritten)",
+    )
     a = ap.parse_args(argv)
     if a.summarise is not None:
         result = json.loads(a.summarise.read_text())
         result["summary"] = full_summary(result["rows"], result["free"])
+        a.summarise.write_text(json.dumps(result, indent=1) + "\n")  # the summary added
+        if a.csv is not None:
+            write_csv(a.csv, result["rows"], result["free"])
         print(json.dumps(result["summary"], indent=1))
         return result
     if not (0 <= a.first and a.first + a.replicates <= a.pool):
@@ -208,7 +259,7 @@ def main(argv=None) -> dict:
         "pool_low_q_quarter_q_hat_max": float(q_hat[quarter].max()) if a.low_q else None,
         "rows": rows,
     }
-    for k in ("out", "summarise"):
+    for k in ("out", "summarise", "csv"):
         result["settings"].pop(k, None)
     for pool_index, which in todo:
         r = pool_index - offset
@@ -297,6 +348,8 @@ def main(argv=None) -> dict:
     print(json.dumps({k: result[k] for k in ("settings", "summary", "total_seconds")}, indent=1))
     if a.out is not None:
         a.out.write_text(json.dumps(result, indent=1) + "\n")
+    if a.csv is not None:
+        write_csv(a.csv, rows, space.free)
     return result
 
 

@@ -35,8 +35,8 @@ def test_covers_is_closed_and_false_on_nan(mod):
 def _row(i, q, covers_mcmc, covers_nested, converged=True):
     cell = {
         "estimate": q,
-        "mcmc": {"covers": covers_mcmc, "width": 2.0},
-        "nested": {"covers": covers_nested, "width": 1.0},
+        "mcmc": {"covers": covers_mcmc, "width": 2.0, "lo": 0.0, "hi": 2.0},
+        "nested": {"covers": covers_nested, "width": 1.0, "lo": 0.5, "hi": 1.5},
         "laplace": {"covers": False, "width": 0.5},
     }
     return {
@@ -63,6 +63,8 @@ def test_summarise_counts_coverage_ratio_and_the_low_q_quarter(mod):
     assert s["converged"] == 3
     assert s["coverage_converged_only"]["albedo"] == pytest.approx(2 / 3)
     assert s["width_ratio_mcmc_over_nested"]["albedo"]["median"] == 2.0
+    assert s["mcmc_vs_nested"]["albedo"]["verdicts_differ"] == 1
+    assert s["mcmc_vs_nested"]["albedo"]["max_endpoint_shift_over_width"] == 0.5
     assert s["low_q_quarter"]["replicates"] == [0]
     assert s["low_q_quarter"]["albedo_coverage"]["mcmc"] == 0.0
     assert s["albedo_nested_misses"] == {"replicates": [0, 2], "also_missed_by_mcmc": [0]}
