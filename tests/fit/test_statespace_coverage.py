@@ -117,8 +117,11 @@ def test_correct_model_intervals_cover_at_the_nominal_rate(study10):
     strict=True,
     raises=AssertionError,
     reason="measured 200 replicates: albedo's nested-Laplace interval covers 0.835 (joint "
-    "Laplace 0.770); the misses sit where q-hat is small (q's interval then misses above "
-    "the truth in 12 of the 33); docs/validation.md",
+    "Laplace 0.770); the misses sit where q-hat is small (q's interval then lies below the "
+    "truth in 12 of the 33), and emcee's posterior misses there too (0.60 on the 50 "
+    "lowest-q-hat replicates, nested 0.58): the posterior's own under-coverage (the q "
+    "prior's pull where the likelihood is flat in log q), not the approximation's; "
+    "docs/validation.md",
 )
 def test_correct_model_albedo_interval_covers_at_the_nominal_rate(study10):
     cover = _coverage(study10, "albedo")
