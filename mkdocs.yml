@@ -57,6 +57,7 @@ nav:
   - Architecture: architecture.md
   - Notebooks:
       - notebooks/surfrad_thermal_story.ipynb
+      - notebooks/state_space_real_day.ipynb
       - notebooks/calibration_script.ipynb
       - notebooks/fusion.ipynb
       - notebooks/visible_body_colour_and_ward.ipynb
