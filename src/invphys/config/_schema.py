@@ -1554,8 +1554,10 @@ class MCMCSpec:
         "`emcee` (`ensembles` × `walkers` affine-invariant ensembles, checkpointed to "
         "`chain.h5` and resumable) or `nuts` (blackjax's No-U-Turn sampler on the same "
         "posterior: `ensembles` chains of `burn` adaptation steps, then `steps − burn` draws "
-        "thinned by `thin`; `walkers` and `moves` are not used; no `chain.h5`, no resume); "
-        "recorded as `mcmc.sampler`",
+        "thinned by `thin`; `walkers` and `moves` are not used; no `chain.h5`, no resume; "
+        "not with `[model] process_noise = true`, a run-file error: NUTS is not validated "
+        "against emcee on the state-space posterior, docs/validation.md); recorded as "
+        "`mcmc.sampler`",
         "emcee",
         choices=SAMPLERS,
     )
