@@ -24,6 +24,7 @@ Process-noise intensities (K s^-½), by state:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
@@ -33,6 +34,11 @@ from jaxtyping import Array
 
 from ..models.thermal import ThermalResult
 from ._scene import Scene, _is_noise
+
+#: Fixed Newton iterations of the surface-temperature solve inside the state-space
+#: transition (from the previous step's T_s: within 4e-13 K of 12 iterations on the
+#: SURFRAD drivers, BENCHMARKS.md); no early stop, so the step is smooth in the parameters.
+STATE_SPACE_NEWTON_ITERATIONS = 6
 
 __all__ = ["PROCESS_NOISE_NAMES", "ThermalStateSpace", "process_noise_names", "state_space"]
 
@@ -143,8 +149,20 @@ def state_space(scene: Scene, values: Mapping) -> ThermalStateSpace:
     surf = scene.surfaces[0]
     phys = {k: x for k, x in values.items() if "." not in k and not _is_noise(k)}
     phys = {k: x for k, x in phys.items() if not k.startswith("process_noise_")}
-    # The model's own step function and initial carry (the loop body of ``simulate``).
-    step, carry, inputs = surf.model._prepare(phys, surf.drivers, surf.time_step)  # noqa: SLF001
+    # The model's own step function and initial carry (the loop body of ``simulate``),
+    # with a fixed count of Newton iterations: the filter differentiates the step (its
+    # Jacobian, then the likelihood's gradient) and the nested Laplace takes central
+    # differences of that gradient, so the step must be a smooth function of the
+    # parameters. The early-stopping tail of the default solve changes its iteration
+    # count between neighbouring parameter values; with it, q's 90 % interval covered
+    # 0.805 (10-min steps) and 0.71 (5-min steps) of the correct-model replicates instead
+    # of 0.88 and 0.89.
+    model = dataclasses.replace(
+        surf.model,
+        newton_iterations=max(STATE_SPACE_NEWTON_ITERATIONS, surf.model.newton_iterations),
+        newton_extra_iterations=0,
+    )
+    step, carry, inputs = model._prepare(phys, surf.drivers, surf.time_step)  # noqa: SLF001
     ts0, s0 = carry
     shape = jnp.shape(s0)
     n_cond = int(jnp.size(s0))
