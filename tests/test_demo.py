@@ -91,9 +91,10 @@ def test_demo_end_to_end(demo_out, check_result_schema):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the state-space demo's chains (2 × 16 walkers × 4000 steps, kept to fit the "
-    "3-minute budget) are ~10-17 autocorrelation times long, short of the 50 τ, R-hat and "
-    "ESS the convergence check asks (issue 17)",
+    reason="the state-space demo's chains (2 × 16 walkers × 4000 steps; the demo took 102 s "
+    "idle) are 26-37 autocorrelation times long (bulk ESS 315 for emissivity), short of the "
+    "50 τ and the ESS the convergence check asks; 7000 steps gave 38-47 τ (τ grows with the "
+    "chain) in 115 s (issue 17, BENCHMARKS.md)",
 )
 def test_demo_posterior_converged(demo_out):
     r = json.loads((demo_out / "result.json").read_text())
