@@ -50,8 +50,9 @@ def _arviz():
 
     ArviZ 0.x writes a once-a-day stamp file on its first import of the day (a temporary
     file, then a rename); two processes importing it at that moment race, and the loser's
-    import fails with ``FileNotFoundError``. The import is tried again then: the stamp is
-    written by the other process, and the failed import left nothing in ``sys.modules``.
+    import fails with ``FileNotFoundError``. The import is then tried again (up to three
+    times), after the partly imported ``arviz`` modules are removed from ``sys.modules``;
+    by then the other process has written the stamp.
     """
     for attempt in range(3):
         try:
